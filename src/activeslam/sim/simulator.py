@@ -1,0 +1,215 @@
+"""Batched simulator: N robots in one world, stepped in one call.
+
+Each robot owns its random generator, so robot ``i`` of a batch produces exactly
+the numbers of a single-robot simulator seeded the same way (tested). Per step:
+kinematics -> collision check -> odometry noise -> LiDAR -> depth camera.
+
+A move that would make the body overlap an obstacle is blocked: the robot stays
+where it was (a wall stops it) and the odometry reports no motion. The thesis's
+collision rule (any true LiDAR range < 0.21 m) fires before the 0.177 m body
+touches, so under the default rule a blocked move is rare.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from activeslam.errors import ConfigError
+from activeslam.sim.depth_camera import DepthCamera, DepthCameraConfig
+from activeslam.sim.lidar import Lidar, LidarConfig
+from activeslam.sim.odometry import (
+    OdometryConfig,
+    compose_increment,
+    decompose,
+    increment_covariance,
+    motion_variances,
+)
+from activeslam.sim.raycast import body_clearance
+from activeslam.sim.robot import RobotConfig, integrate_unicycle
+from activeslam.world.grid import World
+
+__all__ = ["SimConfig", "SimStep", "BatchSimulator"]
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """The simulated robot and its sensors."""
+
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    """Body, control period and collision rule."""
+    odometry: OdometryConfig = field(default_factory=OdometryConfig)
+    """Odometry noise."""
+    lidar: LidarConfig = field(default_factory=LidarConfig)
+    """LiDAR."""
+    camera: DepthCameraConfig = field(default_factory=DepthCameraConfig)
+    """Depth camera."""
+    render_depth: bool = True
+    """Render the depth camera (off for LiDAR-only uses such as SLAM tests)."""
+
+
+@dataclass
+class SimStep:
+    """What the robots sensed after a step (arrays over robots, first axis N).
+
+    Poses are (x, y, yaw) in the world frame; covariances use the (x, y, theta)
+    order of the body frame (GTSAM Pose2 tangent order).
+    """
+
+    pose: np.ndarray
+    """(N, 3) true poses."""
+    odom: np.ndarray
+    """(N, 3) odometry poses (integrated noisy increments)."""
+    odom_delta: np.ndarray
+    """(N, 3) measured increment in the previous odometry pose's frame."""
+    odom_cov: np.ndarray
+    """(N, 3, 3) covariance of ``odom_delta``."""
+    lidar: np.ndarray
+    """(N, B) float32 measured ranges [m]; ``inf`` = no valid return."""
+    lidar_true: np.ndarray
+    """(N, B) float32 noise-free ranges [m] (used by the thesis collision rule)."""
+    depth: np.ndarray | None
+    """(N, 1, H, W) float32 z-depth [m], 0 invalid; None if rendering is off."""
+    depth_labels: np.ndarray | None
+    """(N, H, W) uint8: 0 sky/invalid, 1 floor, 2 obstacle."""
+    collided: np.ndarray
+    """(N,) bool: the configured collision rule fired."""
+    collision_lidar: np.ndarray
+    """(N,) bool: some true range < collision_range."""
+    collision_body: np.ndarray
+    """(N,) bool: the body overlaps an obstacle (the move was blocked)."""
+    clearance: np.ndarray
+    """(N,) distance from the robot centre to the nearest obstacle [m], capped at 1 m."""
+
+
+class BatchSimulator:
+    """N differential-drive robots with odometry, LiDAR and depth camera.
+
+    Args:
+        world: the world.
+        n: number of robots.
+        config: robot and sensor parameters.
+        seed: an int or a sequence of N ints/Generators: robot i draws all its
+            noise from its own ``np.random.Generator``.
+    """
+
+    CLEARANCE_CAP = 1.0
+
+    def __init__(
+        self,
+        world: World,
+        n: int = 1,
+        config: SimConfig | None = None,
+        seed: int | Sequence[int | np.random.Generator] | None = None,
+    ):
+        if n < 1:
+            raise ConfigError(f"number of robots must be >= 1, got {n}")
+        self.world = world
+        self.n = n
+        self.config = config or SimConfig()
+        self.lidar = Lidar(self.config.lidar)
+        self.camera = DepthCamera(self.config.camera)
+        self._occupied = np.ascontiguousarray(world.occupied)
+        self.rngs = self._make_rngs(seed)
+        self.pose = np.zeros((n, 3))
+        self.odom = np.zeros((n, 3))
+        self.reset(np.tile(np.asarray(world.spawns[0] if world.spawns else (0, 0, 0)), (n, 1)))
+
+    def _make_rngs(self, seed):
+        if seed is None or isinstance(seed, int | np.integer):
+            ss = np.random.SeedSequence(seed)
+            return [np.random.default_rng(s) for s in ss.spawn(self.n)]
+        seeds = list(seed)
+        if len(seeds) != self.n:
+            raise ConfigError(f"need {self.n} seeds/generators, got {len(seeds)}")
+        return [
+            s if isinstance(s, np.random.Generator) else np.random.default_rng(s) for s in seeds
+        ]
+
+    # --------------------------------------------------------------------- API
+    def reset(self, poses: np.ndarray, index: np.ndarray | None = None) -> SimStep:
+        """Place robots (all, or those in ``index``) at ``poses``; odometry restarts there."""
+        poses = np.atleast_2d(np.asarray(poses, dtype=np.float64))
+        idx = np.arange(self.n) if index is None else np.asarray(index)
+        self.pose[idx] = poses
+        self.odom[idx] = poses
+        return self._sense(
+            np.zeros((self.n, 3)),
+            np.zeros((self.n, 3, 3)) + 1e-10 * np.eye(3),
+            np.zeros(self.n, bool),
+        )
+
+    def set_rng(self, i: int, rng: np.random.Generator) -> None:
+        """Give robot ``i`` a new generator (used by env resets with a seed)."""
+        self.rngs[i] = rng
+
+    def step(self, velocity: np.ndarray) -> SimStep:
+        """Advance every robot by one control period with (N, 2) commands (v [m/s], w [rad/s])."""
+        cmd = np.asarray(velocity, dtype=np.float64).reshape(self.n, 2)
+        r = self.config.robot
+        v = np.clip(cmd[:, 0], -r.max_v, r.max_v)
+        w = np.clip(cmd[:, 1], -r.max_w, r.max_w)
+        new_pose = integrate_unicycle(self.pose, v, w, r.dt)
+        # Body-overlap check at the new pose: blocked moves leave the robot in place.
+        gx, gy = self.world.world_to_grid(new_pose[:, 0], new_pose[:, 1])
+        clear = np.empty(self.n)
+        body_clearance(self._occupied, self.world.resolution, gx, gy, r.body_radius, clear)
+        blocked = clear < r.body_radius
+        new_pose[blocked] = self.pose[blocked]
+        # Odometry: the motion model's noise on the true increment (table 5.6).
+        rot1, trans, rot2 = decompose(self.pose, new_pose)
+        v1, vt, v2 = motion_variances(rot1, trans, rot2, self.config.odometry)
+        eps = np.stack([rng.standard_normal(3) for rng in self.rngs])
+        n_rot1 = rot1 + np.sqrt(v1) * eps[:, 0]
+        n_trans = trans + np.sqrt(vt) * eps[:, 1]
+        n_rot2 = rot2 + np.sqrt(v2) * eps[:, 2]
+        delta = compose_increment(np.zeros((self.n, 3)), n_rot1, n_trans, n_rot2)
+        self.odom = compose_increment(self.odom, n_rot1, n_trans, n_rot2)
+        cov = increment_covariance(n_rot1, n_trans, n_rot2, self.config.odometry)
+        self.pose = new_pose
+        return self._sense(delta, cov, blocked)
+
+    # ---------------------------------------------------------------- sensing
+    def _sense(self, delta: np.ndarray, cov: np.ndarray, blocked: np.ndarray) -> SimStep:
+        w = self.world
+        gx, gy = w.world_to_grid(self.pose[:, 0], self.pose[:, 1])
+        gyaw = self.pose[:, 2] - w.origin[2]
+        grid_poses = np.stack([gx, gy, gyaw], axis=1)
+        lid = self.config.lidar
+        cam = self.config.camera
+        # Draw every robot's noise from its own generator, in a fixed order.
+        lidar_noise = np.stack([rng.standard_normal(lid.n_beams) for rng in self.rngs])
+        true = self.lidar.true_ranges(w, grid_poses)
+        ranges = self.lidar.measure(true, lidar_noise)
+        depth = labels = None
+        if self.config.render_depth:
+            depth, labels = self.camera.render(w, grid_poses)
+            if cam.noise_coeff > 0:
+                noise = np.stack(
+                    [rng.standard_normal((cam.height, cam.width)) for rng in self.rngs]
+                )
+                depth = self.camera.add_noise(depth, noise[:, None])
+        clear = np.empty(self.n)
+        body_clearance(self._occupied, w.resolution, gx, gy, self.CLEARANCE_CAP, clear)
+        r = self.config.robot
+        hit_lidar = np.min(true, axis=1) < r.collision_range
+        hit_body = blocked | (clear < r.body_radius)
+        collided = {"lidar": hit_lidar, "body": hit_body, "either": hit_lidar | hit_body}[
+            r.collision
+        ]
+        return SimStep(
+            pose=self.pose.copy(),
+            odom=self.odom.copy(),
+            odom_delta=delta,
+            odom_cov=cov,
+            lidar=ranges,
+            lidar_true=true,
+            depth=depth,
+            depth_labels=labels,
+            collided=collided,
+            collision_lidar=hit_lidar,
+            collision_body=hit_body,
+            clearance=clear,
+        )

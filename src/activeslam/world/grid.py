@@ -1,0 +1,154 @@
+"""The world: a 2.5D occupancy grid with per-cell obstacle heights.
+
+Conventions (DESIGN.md "Conventions", ROS map_server): ``origin`` is the pose
+(x, y, yaw) of the lower-left corner of cell (0, 0) in the world frame;
+``heights[iy, ix]`` is the cell ``ix`` columns right and ``iy`` rows up from the
+origin (so array row 0 is the *bottom* of the map; image files flip it).
+A height of 0 is free floor; > 0 is an obstacle that tall, in metres.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from activeslam.errors import WorldError
+
+__all__ = ["World", "Pose2D", "wrap_angle"]
+
+Pose2D = tuple[float, float, float]
+"""A planar pose (x [m], y [m], yaw [rad]), REP-103: yaw counter-clockwise."""
+
+
+def wrap_angle(angle):
+    """Wrap angles to (-pi, pi]."""
+    wrapped = np.mod(np.asarray(angle, dtype=np.float64) + np.pi, 2.0 * np.pi) - np.pi
+    wrapped = np.where(wrapped == -np.pi, np.pi, wrapped)
+    return wrapped.item() if np.ndim(wrapped) == 0 else wrapped
+
+
+@dataclass(frozen=True, eq=False)
+class World:
+    """A static 2.5D world for the simulator.
+
+    Attributes:
+        heights: ``(rows, cols)`` float32 obstacle heights in metres (0 = free).
+        resolution: cell size in metres.
+        origin: pose (x, y, yaw) of the lower-left corner of cell (0, 0).
+        spawns: spawn poses (x, y, yaw); the first is the default spawn.
+        name: a human-readable name (built-in name or file path).
+    """
+
+    heights: np.ndarray
+    resolution: float
+    origin: Pose2D = (0.0, 0.0, 0.0)
+    spawns: tuple[Pose2D, ...] = ()
+    name: str = "world"
+    _free_cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        h = np.ascontiguousarray(self.heights, dtype=np.float32)
+        if h.ndim != 2 or h.size == 0:
+            raise WorldError(f"{self.name}: heights must be a non-empty 2-D grid, got {h.shape}")
+        if not np.all(np.isfinite(h)) or np.any(h < 0):
+            raise WorldError(f"{self.name}: heights must be finite and >= 0")
+        if not (self.resolution > 0 and math.isfinite(self.resolution)):
+            raise WorldError(f"{self.name}: resolution must be > 0, got {self.resolution}")
+        h.setflags(write=False)
+        object.__setattr__(self, "heights", h)
+        object.__setattr__(self, "origin", tuple(float(v) for v in self.origin))
+        spawns = tuple(tuple(float(v) for v in s) for s in self.spawns)
+        object.__setattr__(self, "spawns", spawns)
+        for i, spawn in enumerate(spawns):
+            if len(spawn) != 3:
+                raise WorldError(f"{self.name}: spawn {i} must be (x, y, yaw), got {spawn}")
+            if not self.is_free(spawn[0], spawn[1]):
+                raise WorldError(
+                    f"{self.name}: spawn {i} at ({spawn[0]:.3f}, {spawn[1]:.3f}) "
+                    "lies inside an obstacle or outside the map"
+                )
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, cols) of the grid."""
+        return self.heights.shape  # type: ignore[return-value]
+
+    @property
+    def occupied(self) -> np.ndarray:
+        """Boolean obstacle mask, ``heights > 0``."""
+        return self.heights > 0
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        """Width and height of the map in metres."""
+        rows, cols = self.shape
+        return cols * self.resolution, rows * self.resolution
+
+    def world_to_grid(self, x, y):
+        """Map world coordinates to continuous grid coordinates (in cells).
+
+        Cell (ix, iy) covers ``[ix, ix+1) x [iy, iy+1)`` in the result.
+        """
+        ox, oy, oyaw = self.origin
+        dx = np.asarray(x, dtype=np.float64) - ox
+        dy = np.asarray(y, dtype=np.float64) - oy
+        c, s = math.cos(oyaw), math.sin(oyaw)
+        gx = (c * dx + s * dy) / self.resolution
+        gy = (-s * dx + c * dy) / self.resolution
+        return gx, gy
+
+    def grid_to_world(self, gx, gy):
+        """Inverse of :meth:`world_to_grid`."""
+        ox, oy, oyaw = self.origin
+        c, s = math.cos(oyaw), math.sin(oyaw)
+        lx = np.asarray(gx, dtype=np.float64) * self.resolution
+        ly = np.asarray(gy, dtype=np.float64) * self.resolution
+        return ox + c * lx - s * ly, oy + s * lx + c * ly
+
+    def cell_centers(self) -> tuple[np.ndarray, np.ndarray]:
+        """World (x, y) of every cell centre, each shaped like the grid."""
+        rows, cols = self.shape
+        gx, gy = np.meshgrid(np.arange(cols) + 0.5, np.arange(rows) + 0.5)
+        return self.grid_to_world(gx, gy)
+
+    def is_free(self, x: float, y: float) -> bool:
+        """True when (x, y) lies inside the map on a free cell."""
+        gx, gy = self.world_to_grid(x, y)
+        ix, iy = int(math.floor(gx)), int(math.floor(gy))
+        rows, cols = self.shape
+        if not (0 <= ix < cols and 0 <= iy < rows):
+            return False
+        return bool(self.heights[iy, ix] == 0)
+
+    def clearance(self) -> np.ndarray:
+        """Distance in metres from each cell centre to the nearest obstacle cell centre."""
+        if "edt" not in self._free_cache:
+            from scipy.ndimage import distance_transform_edt
+
+            free = ~self.occupied
+            if free.all():
+                edt = np.full(self.shape, np.inf)
+            else:
+                edt = distance_transform_edt(free) * self.resolution
+            self._free_cache["edt"] = edt
+        return self._free_cache["edt"]
+
+    def free_poses(self, min_clearance: float) -> np.ndarray:
+        """World (x, y) of free cell centres at least ``min_clearance`` from obstacles."""
+        mask = self.clearance() >= min_clearance
+        xs, ys = self.cell_centers()
+        return np.stack([xs[mask], ys[mask]], axis=1)
+
+    def with_spawns(self, spawns) -> World:
+        """A copy of this world with other spawn poses (checked)."""
+        return World(self.heights, self.resolution, self.origin, tuple(spawns), self.name)
+
+    def __repr__(self) -> str:
+        rows, cols = self.shape
+        return (
+            f"World(name={self.name!r}, {cols}x{rows} cells at {self.resolution} m, "
+            f"origin={self.origin}, spawns={len(self.spawns)})"
+        )

@@ -1,0 +1,116 @@
+"""Static obstacle primitives (boxes, cylinders) and their rasterisation to a grid.
+
+A cell is occupied by a shape when its centre lies inside the shape grown by half
+a cell (so that thin or rotated walls never leave gaps in the grid); its height
+is the tallest shape covering it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from activeslam.errors import WorldError
+from activeslam.world.grid import Pose2D, World
+
+__all__ = ["Box", "Cylinder", "Shape", "rasterize"]
+
+
+@dataclass(frozen=True)
+class Box:
+    """An upright box: centre (x, y) [m], yaw [rad], footprint length x width [m], height [m]."""
+
+    x: float
+    y: float
+    yaw: float
+    length: float
+    width: float
+    height: float = 1.0
+
+    def bounds(self) -> tuple[float, float, float, float]:
+        c, s = abs(math.cos(self.yaw)), abs(math.sin(self.yaw))
+        hx = 0.5 * (self.length * c + self.width * s)
+        hy = 0.5 * (self.length * s + self.width * c)
+        return self.x - hx, self.y - hy, self.x + hx, self.y + hy
+
+    def contains(self, px: np.ndarray, py: np.ndarray, grow: float = 0.0) -> np.ndarray:
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        dx, dy = px - self.x, py - self.y
+        u = c * dx + s * dy
+        v = -s * dx + c * dy
+        return (np.abs(u) <= 0.5 * self.length + grow) & (np.abs(v) <= 0.5 * self.width + grow)
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """An upright cylinder: centre (x, y) [m], radius [m], height [m]."""
+
+    x: float
+    y: float
+    radius: float
+    height: float = 1.0
+
+    def bounds(self) -> tuple[float, float, float, float]:
+        r = self.radius
+        return self.x - r, self.y - r, self.x + r, self.y + r
+
+    def contains(self, px: np.ndarray, py: np.ndarray, grow: float = 0.0) -> np.ndarray:
+        return np.hypot(px - self.x, py - self.y) <= self.radius + grow
+
+
+Shape = Box | Cylinder
+
+
+def rasterize(
+    shapes: Sequence[Shape],
+    *,
+    resolution: float = 0.05,
+    margin: float = 0.5,
+    spawns: Sequence[Pose2D] = (),
+    name: str = "world",
+    bounds: tuple[float, float, float, float] | None = None,
+) -> World:
+    """Rasterise shapes into an axis-aligned :class:`World`.
+
+    Args:
+        shapes: boxes and cylinders in the world frame.
+        resolution: cell size [m].
+        margin: free border added around the shapes' bounding box [m].
+        spawns: spawn poses, checked to be free.
+        name: world name for messages.
+        bounds: optional (xmin, ymin, xmax, ymax) of the map instead of the shapes' box.
+    """
+    if not shapes and bounds is None:
+        raise WorldError(f"{name}: no obstacle shapes to rasterise")
+    for s in shapes:
+        if s.height <= 0:
+            raise WorldError(f"{name}: shape {s} has non-positive height")
+    if bounds is None:
+        b = np.array([s.bounds() for s in shapes])
+        xmin, ymin = b[:, 0].min() - margin, b[:, 1].min() - margin
+        xmax, ymax = b[:, 2].max() + margin, b[:, 3].max() + margin
+    else:
+        xmin, ymin, xmax, ymax = bounds
+    cols = max(1, int(math.ceil((xmax - xmin) / resolution)))
+    rows = max(1, int(math.ceil((ymax - ymin) / resolution)))
+    heights = np.zeros((rows, cols), dtype=np.float32)
+    half = 0.5 * resolution
+    for s in shapes:
+        x0, y0, x1, y1 = s.bounds()
+        c0 = max(0, int(math.floor((x0 - xmin) / resolution)) - 1)
+        c1 = min(cols, int(math.ceil((x1 - xmin) / resolution)) + 1)
+        r0 = max(0, int(math.floor((y0 - ymin) / resolution)) - 1)
+        r1 = min(rows, int(math.ceil((y1 - ymin) / resolution)) + 1)
+        if c0 >= c1 or r0 >= r1:
+            continue
+        px, py = np.meshgrid(
+            xmin + (np.arange(c0, c1) + 0.5) * resolution,
+            ymin + (np.arange(r0, r1) + 0.5) * resolution,
+        )
+        inside = s.contains(px, py, grow=half)
+        block = heights[r0:r1, c0:c1]
+        np.maximum(block, np.where(inside, np.float32(s.height), np.float32(0)), out=block)
+    return World(heights, resolution, (xmin, ymin, 0.0), tuple(spawns), name)
