@@ -1,0 +1,174 @@
+"""Elementwise activations for VDP (thesis eq 3.5; DESIGN.md "Elementwise activation").
+
+First-order Taylor rule (thesis eq 3.5), g = f'(mu):
+
+    mu' = f(mu);   Sigma' = Sigma * (g g^T)     (diagonal: v' = v g^2)
+
+This is an approximation: it ignores the curvature of f over the input spread. Its error
+against Monte Carlo is measured in docs/vdp.md (``benchmarks/bench_vdp.py --mc-table``).
+
+:class:`VDPExactReLU` (beyond the thesis) uses the exact moments of a rectified Gaussian
+per element, with a = mu / sigma, Phi / phi the standard normal cdf / pdf:
+
+    mean = mu Phi(a) + sigma phi(a)
+    var  = sigma^2 [Phi(a) + a^2 Phi(a) Phi(-a) + a phi(a) (Phi(-a) - Phi(a)) - phi(a)^2]
+
+(the bracket is (1 + a^2) Phi + a phi - (a Phi + phi)^2 rewritten without cancellation),
+clamped >= 0 against rounding. Off-diagonal covariances use the expected Jacobian,
+Sigma'_ij = Phi(a_i) Phi(a_j) Sigma_ij (exact for Cov(relu(x_i), x_j) by Stein's lemma,
+an approximation for Cov(relu(x_i), relu(x_j))).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from activeslam.vdp.gaussian import Gaussian, as_gaussian
+
+
+class _Taylor(nn.Module):
+    """Base: subclasses return (f(mu), f'(mu)) from ``_value_and_grad``."""
+
+    def __init__(self, deterministic: bool = False) -> None:
+        super().__init__()
+        self.deterministic = bool(deterministic)
+
+    def _value_and_grad(self, mu: Tensor) -> tuple[Tensor, Tensor]:
+        raise NotImplementedError
+
+    def _value(self, mu: Tensor) -> Tensor:
+        return self._value_and_grad(mu)[0]
+
+    def forward(self, x: Gaussian | Tensor) -> Gaussian:
+        x = as_gaussian(x)
+        if self.deterministic or x.is_deterministic:
+            return Gaussian(self._value(x.mean))
+        y, g = self._value_and_grad(x.mean)
+        return x.scaled(y, g)
+
+
+class VDPReLU(_Taylor):
+    """ReLU, first-order Taylor: g = 1[mu > 0] (so v' = v 1[mu > 0])."""
+
+    def _value(self, mu: Tensor) -> Tensor:
+        return F.relu(mu)
+
+    def _value_and_grad(self, mu: Tensor) -> tuple[Tensor, Tensor]:
+        return F.relu(mu), (mu > 0).to(mu.dtype)
+
+
+class VDPELU(_Taylor):
+    """ELU(alpha), first-order Taylor: g = 1 for mu > 0, else elu(mu) + alpha."""
+
+    def __init__(self, alpha: float = 1.0, deterministic: bool = False) -> None:
+        super().__init__(deterministic)
+        self.alpha = float(alpha)
+
+    def _value(self, mu: Tensor) -> Tensor:
+        return F.elu(mu, self.alpha)
+
+    def _value_and_grad(self, mu: Tensor) -> tuple[Tensor, Tensor]:
+        y = F.elu(mu, self.alpha)
+        if self.alpha <= 1.0:
+            # for mu > 0, y + alpha > 1 is clipped to 1; for mu <= 0, y + alpha = alpha e^mu <= 1
+            return y, (y + self.alpha).clamp(max=1.0)
+        return y, torch.where(mu > 0, torch.ones_like(y), y + self.alpha)
+
+    def extra_repr(self) -> str:
+        return f"alpha={self.alpha}"
+
+
+class VDPTanh(_Taylor):
+    """tanh, first-order Taylor: g = 1 - tanh(mu)^2."""
+
+    def _value(self, mu: Tensor) -> Tensor:
+        return torch.tanh(mu)
+
+    def _value_and_grad(self, mu: Tensor) -> tuple[Tensor, Tensor]:
+        y = torch.tanh(mu)
+        return y, 1.0 - y * y
+
+
+class VDPSigmoid(_Taylor):
+    """Logistic sigmoid, first-order Taylor: g = s(mu) (1 - s(mu))."""
+
+    def _value(self, mu: Tensor) -> Tensor:
+        return torch.sigmoid(mu)
+
+    def _value_and_grad(self, mu: Tensor) -> tuple[Tensor, Tensor]:
+        y = torch.sigmoid(mu)
+        return y, y * (1.0 - y)
+
+
+class VDPActivation(_Taylor):
+    """Any elementwise ``fn``, first-order Taylor with g = f'(mu) by forward-mode autograd.
+
+    ``torch.func.jvp`` with a tangent of ones gives f(mu) and f'(mu) in one pass and stays
+    differentiable (training works). ``fn`` must be elementwise (y_i depends on x_i only).
+    Not ONNX-exportable; prefer the named activations for export.
+    """
+
+    def __init__(self, fn: Callable[[Tensor], Tensor], deterministic: bool = False) -> None:
+        super().__init__(deterministic)
+        self.fn = fn
+
+    def _value(self, mu: Tensor) -> Tensor:
+        return self.fn(mu)
+
+    def _value_and_grad(self, mu: Tensor) -> tuple[Tensor, Tensor]:
+        return torch.func.jvp(self.fn, (mu,), (torch.ones_like(mu),))
+
+    def extra_repr(self) -> str:
+        return f"fn={getattr(self.fn, '__name__', repr(self.fn))}"
+
+
+_SQRT2 = math.sqrt(2.0)
+_INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
+
+
+def _ncdf(a: Tensor) -> Tensor:
+    return 0.5 * torch.erfc(-a / _SQRT2)
+
+
+def _npdf(a: Tensor) -> Tensor:
+    return _INV_SQRT_2PI * torch.exp(-0.5 * a * a)
+
+
+class VDPExactReLU(nn.Module):
+    """ReLU with exact rectified-Gaussian mean and variance (see module docstring).
+
+    ``min_var`` (default 1e-12) floors the input variance inside sqrt so that a = mu/sigma
+    stays finite; a deterministic input gives relu(mu) and stays deterministic.
+    """
+
+    def __init__(self, min_var: float = 1e-12, deterministic: bool = False) -> None:
+        super().__init__()
+        self.min_var = float(min_var)
+        self.deterministic = bool(deterministic)
+
+    def forward(self, x: Gaussian | Tensor) -> Gaussian:
+        x = as_gaussian(x)
+        mu = x.mean
+        if self.deterministic or x.is_deterministic:
+            return Gaussian(F.relu(mu))
+        v = x.diag().clamp(min=self.min_var)
+        sd = torch.sqrt(v)
+        a = mu / sd
+        cdf, cdf_neg, pdf = _ncdf(a), _ncdf(-a), _npdf(a)
+        mean = mu * cdf + sd * pdf
+        bracket = cdf + a * a * cdf * cdf_neg + a * pdf * (cdf_neg - cdf) - pdf * pdf
+        var = (v * bracket).clamp(min=0.0)
+        if x.var is not None:
+            return Gaussian(mean, var=var)
+        off = x.scaled(mean, cdf).cov  # Phi_i Phi_j Sigma_ij
+        diag = off.diagonal(dim1=-2, dim2=-1)
+        cov = off - torch.diag_embed(diag) + torch.diag_embed(var.reshape(diag.shape))
+        return Gaussian(mean, cov=cov)
+
+    def extra_repr(self) -> str:
+        return f"min_var={self.min_var}"

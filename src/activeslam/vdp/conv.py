@@ -1,0 +1,184 @@
+"""VDP 2-D convolution (DESIGN.md "Convolution"; Dera et al. 2019, PremiUm-CNN).
+
+Kernel j: w_j ~ N(M_j, s_j I) (``variance="unit"``, the thesis's) or N(M, diag(S))
+(``variance="weight"``), independent of each other and of the input.
+
+Diagonal mode (default, ``spatial=False``), input pixels treated as independent:
+
+    mu' = conv(mu, M) + b
+    v'  = conv(v, M^2) + s_j * patchsum(mu^2 + v)        (unit; patchsum = conv with ones)
+    v'  = conv(v, M^2) + conv(mu^2 + v, S)               (weight)
+
+The output variances are exact *given* an independent-pixel input; the covariance that a
+convolution creates between neighbouring output pixels is dropped (an approximation). A
+full-covariance input is reduced to its diagonal first. Zero padding counts as
+deterministic zeros. For speed (unit mode) the mean and ``conv(v, M^2)`` are one grouped
+convolution of the stacked input [mu; v], and ``patchsum`` is a one-output-channel
+convolution of ``sum_c (mu^2 + v)``.
+
+Spatial mode (``spatial=True``, PremiUm-CNN): a full HW x HW covariance per channel,
+channels independent, ``cov`` shaped (B, C, H*W, H*W). With A_jc the (H'W' x HW) matrix of
+the convolution of input channel c by M_jc and E_u the shift selecting offset u,
+
+    Sigma'_j = sum_c A_jc Sigma_c A_jc^T + sum_{c,u} s_jcu E_u (Sigma_c + mu_c mu_c^T) E_u^T
+
+which is exact within each output channel; the covariance *between* output channels
+(which share inputs) is dropped so that channels stay independent. Memory and time grow as
+(H W)^2 C_in C_out: only for small maps.
+
+Outputs are sums of non-negative terms; nothing is clamped. Spatial covariances are
+symmetrised, (S + S^T) / 2.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from activeslam.vdp.gaussian import Gaussian, as_gaussian, symmetrize
+from activeslam.vdp.posterior import VariationalLayer
+
+
+class VDPConv2d(nn.Conv2d, VariationalLayer):
+    """Bayesian ``nn.Conv2d`` (groups=1, zero padding) propagating mean and variance.
+
+    Input/output: ``Gaussian`` with mean (B, C, H, W) and ``var`` (B, C, H, W) (diagonal
+    mode) or ``cov`` (B, C, H*W, H*W) (spatial mode). A plain tensor is a deterministic
+    input. ``deterministic=True``: no variance parameters; the layer is ``nn.Conv2d`` on
+    the mean and returns ``var = cov = None``.
+    """
+
+    def __init__(
+        self,
+        in_channels: int,
+        out_channels: int,
+        kernel_size: int | tuple[int, int],
+        stride: int | tuple[int, int] = 1,
+        padding: str | int | tuple[int, int] = 0,
+        dilation: int | tuple[int, int] = 1,
+        bias: bool = True,
+        device=None,
+        dtype=None,
+        *,
+        variance: str = "unit",
+        prior_var: float = 1.0,
+        rho_init: float = -6.9,
+        bias_variance: bool = False,
+        spatial: bool = False,
+        deterministic: bool = False,
+    ) -> None:
+        super().__init__(
+            in_channels,
+            out_channels,
+            kernel_size,
+            stride=stride,
+            padding=padding,
+            dilation=dilation,
+            groups=1,
+            bias=bias,
+            padding_mode="zeros",
+            device=device,
+            dtype=dtype,
+        )
+        self.spatial = bool(spatial)
+        self._init_posterior(
+            variance=variance,
+            prior_var=prior_var,
+            rho_init=rho_init,
+            bias_variance=bias_variance,
+            deterministic=deterministic,
+        )
+        kh, kw = self.kernel_size
+        ones = torch.ones(1, 1, kh, kw, dtype=self.weight.dtype, device=self.weight.device)
+        self.register_buffer("_ones", ones, persistent=False)
+
+    # -- helpers -------------------------------------------------------------------------
+    def _conv(self, x: Tensor, w: Tensor, b: Tensor | None = None, groups: int = 1) -> Tensor:
+        return F.conv2d(x, w, b, self.stride, self.padding, self.dilation, groups)
+
+    def _patchsum(self, u: Tensor) -> Tensor:
+        """sum over input channels and the kernel window of u: (B, 1, H', W')."""
+        return self._conv(u.sum(1, keepdim=True), self._ones)
+
+    def _bias_var(self) -> Tensor | None:
+        return None if self.bias_rho is None else F.softplus(self.bias_rho)
+
+    # -- forward -------------------------------------------------------------------------
+    def forward(self, x: Gaussian | Tensor) -> Gaussian:  # type: ignore[override]
+        x = as_gaussian(x)
+        if self.rho is None:
+            return Gaussian(self._conv(x.mean, self.weight, self.bias))
+        if self.spatial:
+            return self._forward_spatial(x)
+        return self._forward_diag(x)
+
+    def _forward_diag(self, x: Gaussian) -> Gaussian:
+        mu, M, s = x.mean, self.weight, F.softplus(self.rho)
+        v = None if x.is_deterministic else x.diag()
+        mu2 = mu * mu
+        if self.variance == "unit":
+            if v is None:
+                mean = self._conv(mu, M, self.bias)
+                var = self._patchsum(mu2) * s.view(1, -1, 1, 1)
+            else:
+                # one grouped conv: [mu; v] * [M; M^2] -> [mean; conv(v, M^2)]
+                b = (
+                    None
+                    if self.bias is None
+                    else torch.cat([self.bias, torch.zeros_like(self.bias)])
+                )
+                out = self._conv(torch.cat([mu, v], 1), torch.cat([M, M * M], 0), b, groups=2)
+                mean, var = out.chunk(2, 1)
+                var = var + self._patchsum(mu2 + v) * s.view(1, -1, 1, 1)
+        else:
+            mean = self._conv(mu, M, self.bias)
+            if v is None:
+                var = self._conv(mu2, s)
+            else:
+                var = self._conv(torch.cat([v, mu2 + v], 1), torch.cat([M * M, s], 1))
+        bv = self._bias_var()
+        if bv is not None:
+            var = var + bv.view(1, -1, 1, 1)
+        return Gaussian(mean, var=var)
+
+    def _operators(self, h: int, w: int, ref: Tensor) -> tuple[Tensor, Tensor]:
+        """A (C_out, C_in, P', P): conv by M_jc as a matrix; E (K, P', P): kernel shifts."""
+        p = h * w
+        basis = torch.eye(p, dtype=ref.dtype, device=ref.device).reshape(p, 1, h, w)
+        cout, cin, kh, kw = self.weight.shape
+        a = self._conv(basis, self.weight.reshape(cout * cin, 1, kh, kw))  # (P, Co*Ci, H', W')
+        a = a.reshape(p, cout, cin, -1).permute(1, 2, 3, 0)
+        onehot = torch.eye(kh * kw, dtype=ref.dtype, device=ref.device).reshape(-1, 1, kh, kw)
+        e = self._conv(basis, onehot).reshape(p, kh * kw, -1).permute(1, 2, 0)
+        return a, e
+
+    def _forward_spatial(self, x: Gaussian) -> Gaussian:
+        mu, s = x.mean, F.softplus(self.rho)
+        bsz, cin, h, w = mu.shape
+        mean = self._conv(mu, self.weight, self.bias)
+        a, e = self._operators(h, w, mu)
+        mflat = mu.reshape(bsz, cin, h * w)
+        second = mflat.unsqueeze(-1) * mflat.unsqueeze(-2)  # mu_c mu_c^T, (B, Ci, P, P)
+        if x.cov is not None:
+            sig = x.cov
+            prop = torch.matmul(torch.matmul(a, sig.unsqueeze(1)), a.transpose(-1, -2))
+            second = second + sig
+        elif x.var is not None:
+            vflat = x.var.reshape(bsz, 1, cin, 1, h * w)
+            prop = torch.matmul(a * vflat, a.transpose(-1, -2))
+            second = second + torch.diag_embed(x.var.reshape(bsz, cin, h * w))
+        else:
+            prop = None
+        # E_u R_c E_u^T for every offset u: (B, Ci, K, P', P')
+        shifted = torch.matmul(torch.matmul(e, second.unsqueeze(2)), e.transpose(-1, -2))
+        if self.variance == "unit":
+            noise = shifted.sum((1, 2)).unsqueeze(1) * s.view(1, -1, 1, 1)
+        else:
+            sw = s.reshape(s.shape[0], cin, -1)  # (Co, Ci, K)
+            noise = torch.einsum("jcu,bcups->bjps", sw, shifted)
+        cov = noise if prop is None else noise + prop.sum(2)
+        bv = self._bias_var()
+        if bv is not None:
+            cov = cov + torch.diag_embed(bv.view(1, -1, 1).expand(bsz, -1, cov.shape[-1]))
+        return Gaussian(mean, cov=symmetrize(cov))

@@ -1,0 +1,82 @@
+"""Losses for VDP networks: KL of the weight posterior, Gaussian NLL, ELBO.
+
+Reduction conventions (one each, everywhere):
+
+* :func:`kl_divergence` **sums** the closed-form KL (nats) over all variational layers.
+* :func:`gaussian_nll` returns the **mean over the batch** of the per-sample NLL
+  (``reduction="sum"`` / ``"none"`` available); no 0.5 n log(2 pi) constant, as in
+  DESIGN.md / the thesis code.
+* :func:`elbo_loss` = NLL (batch mean) + kl_weight * KL (sum): with N training samples per
+  epoch, kl_weight = 1/N is the per-sample negative ELBO; the thesis code's actor uses
+  0.5 * (NLL + 1e-3 KL), i.e. 0.5 * elbo_loss(..., kl_weight=1e-3).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from activeslam.vdp.gaussian import Gaussian
+from activeslam.vdp.posterior import VariationalLayer
+
+REDUCTIONS = ("mean", "sum", "none")
+
+
+def kl_divergence(module: nn.Module) -> Tensor:
+    """Sum of ``kl()`` over every :class:`VariationalLayer` in ``module`` (itself included)."""
+    terms = [m.kl() for m in module.modules() if isinstance(m, VariationalLayer)]
+    if not terms:
+        p = next(module.parameters(), None)
+        return torch.zeros(()) if p is None else p.new_zeros(())
+    return torch.stack(terms).sum()
+
+
+def gaussian_nll(
+    pred: Gaussian, target: Tensor, eps: float = 1e-3, reduction: str = "mean"
+) -> Tensor:
+    """NLL of ``target`` (B, n) under N(mean, Sigma + eps I) (DESIGN.md, VDP).
+
+    0.5 (y - mu)^T (Sigma + eps I)^-1 (y - mu) + 0.5 log det(Sigma + eps I), by batched
+    Cholesky. ``pred`` may carry a full ``cov`` (B, n, n), diagonal ``var`` (B, n), or
+    neither (then Sigma = 0 and the loss is a scaled squared error plus a constant).
+    """
+    if reduction not in REDUCTIONS:
+        raise ValueError(f"reduction must be one of {REDUCTIONS}, got {reduction!r}")
+    diff = target - pred.mean
+    if pred.cov is not None:
+        n = pred.cov.shape[-1]
+        eye = torch.eye(n, dtype=pred.cov.dtype, device=pred.cov.device)
+        chol = torch.linalg.cholesky(pred.cov + eps * eye)
+        z = torch.linalg.solve_triangular(chol, diff.unsqueeze(-1), upper=False).squeeze(-1)
+        logdet = 2.0 * torch.log(chol.diagonal(dim1=-2, dim2=-1)).sum(-1)
+        nll = 0.5 * (z * z).sum(-1) + 0.5 * logdet
+    else:
+        v = pred.diag() + eps
+        nll = 0.5 * (diff * diff / v + torch.log(v)).sum(-1)
+    if reduction == "mean":
+        return nll.mean()
+    if reduction == "sum":
+        return nll.sum()
+    return nll
+
+
+def elbo_loss(
+    pred: Gaussian,
+    target: Tensor,
+    module: nn.Module,
+    kl_weight: float = 1.0,
+    eps: float = 1e-3,
+) -> Tensor:
+    """Negative ELBO to minimise: gaussian_nll(pred, target) + kl_weight * KL(module)."""
+    return gaussian_nll(pred, target, eps=eps) + kl_weight * kl_divergence(module)
+
+
+def elbo(
+    pred: Gaussian,
+    target: Tensor,
+    module: nn.Module,
+    kl_weight: float = 1.0,
+    eps: float = 1e-3,
+) -> Tensor:
+    """ELBO (higher is better) = -elbo_loss(...): expected log-likelihood minus weighted KL."""
+    return -elbo_loss(pred, target, module, kl_weight=kl_weight, eps=eps)
