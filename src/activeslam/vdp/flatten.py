@@ -10,7 +10,7 @@ without building the n x n matrix: use it for wide flattens.
 
 from __future__ import annotations
 
-from torch import nn
+from torch import Tensor, nn
 
 from activeslam.vdp.gaussian import Gaussian, as_gaussian
 
