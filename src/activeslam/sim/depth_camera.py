@@ -84,7 +84,10 @@ class DepthCamera:
         self._row_tan = config.row_tangents().astype(np.float64)
 
     def render(self, world, grid_poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Noise-free depth (N, 1, H, W) float32 and labels (N, H, W) uint8 (0 sky/invalid, 1 floor, 2 obstacle)."""
+        """Noise-free depth (N, 1, H, W) float32 and labels (N, H, W) uint8.
+
+        Labels: 0 sky/invalid, 1 floor, 2 obstacle.
+        """
         c = self.config
         n = grid_poses.shape[0]
         depth = np.empty((n, 1, c.height, c.width), dtype=np.float32)

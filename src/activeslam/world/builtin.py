@@ -59,7 +59,7 @@ def _circuit2() -> tuple[list[Shape], list]:
     shapes = [
         Box(x, y, yaw, length, WALL_THICKNESS, WALL_HEIGHT) for x, y, yaw, length in _CIRCUIT2_WALLS
     ]
-    return shapes, [(0.0, 0.0, 0.0), (-3.9, -4.0, -math.pi / 2), (2.0, -2.3, 0.0)]
+    return shapes, [(0.0, 0.0, 0.0), (-3.7, -4.0, -math.pi / 2), (3.9, -2.0, -math.pi / 2)]
 
 
 def _circuit() -> tuple[list[Shape], list]:

@@ -138,7 +138,7 @@ class World:
 
     def free_poses(self, min_clearance: float) -> np.ndarray:
         """World (x, y) of free cell centres at least ``min_clearance`` from obstacles."""
-        mask = self.clearance() >= min_clearance
+        mask = ~self.occupied & (self.clearance() >= min_clearance)
         xs, ys = self.cell_centers()
         return np.stack([xs[mask], ys[mask]], axis=1)
 

@@ -119,4 +119,7 @@ def _draw_spawns(world: World, rng, cfg: ProceduralConfig):
     candidates = candidates[lab == main]
     idx = rng.choice(len(candidates), size=min(cfg.n_spawns, len(candidates)), replace=False)
     yaws = rng.uniform(-np.pi, np.pi, size=len(idx))
-    return [(float(candidates[i, 0]), float(candidates[i, 1]), float(y)) for i, y in zip(idx, yaws)]
+    return [
+        (float(candidates[i, 0]), float(candidates[i, 1]), float(y))
+        for i, y in zip(idx, yaws, strict=True)
+    ]

@@ -115,6 +115,7 @@ def read_map(path: str | Path) -> OccupancyMap:
     image_path = Path(image) if Path(image).is_absolute() else path.parent / image
     try:
         with Image.open(image_path) as im:
+            alpha = np.asarray(im.getchannel("A")) if "A" in im.getbands() else None
             pix = np.asarray(im.convert("L") if im.mode not in ("L", "I;16") else im)
     except (OSError, ValueError) as exc:
         raise WorldError(f"{path}: field 'image': cannot read {image_path} ({exc})") from None
@@ -129,6 +130,8 @@ def read_map(path: str | Path) -> OccupancyMap:
         if mode == "scale":
             mid = (p >= free_th) & (p <= occ_th)
             data[mid] = np.round(99.0 * (p[mid] - free_th) / (occ_th - free_th))
+            if alpha is not None:  # map_server: a transparent pixel is unknown in scale mode
+                data[alpha == 0] = -1
     return OccupancyMap(np.flipud(data).astype(np.int8), resolution, tuple(origin))
 
 
@@ -143,14 +146,15 @@ def write_map(
     """Write ``occ`` as map_server YAML + PGM (map_saver's encoding).
 
     ``trinary``: free -> 254, occupied (>= occupied_thresh*100) -> 0, else 205.
-    ``scale``: known cells -> ``round(255 * (1 - v/100))``, unknown -> 205.
+    ``scale``: a PNG with alpha (map_server reads transparency as unknown in
+    scale mode): known cells -> ``round(255 * (1 - v/100))``, unknown -> alpha 0.
     Returns the YAML path.
     """
     if mode not in ("trinary", "scale"):
         raise WorldError(f"{yaml_path}: cannot write mode {mode!r}; valid: trinary, scale")
     yaml_path = Path(yaml_path)
     yaml_path.parent.mkdir(parents=True, exist_ok=True)
-    pgm_path = yaml_path.with_suffix(".pgm")
+    pgm_path = yaml_path.with_suffix(".pgm" if mode == "trinary" else ".png")
     data = np.flipud(occ.data).astype(np.int16)
     img = np.full(data.shape, 205, dtype=np.uint8)
     if mode == "trinary":
@@ -159,7 +163,11 @@ def write_map(
     else:
         known = data >= 0
         img[known] = np.round(255.0 * (1.0 - data[known] / 100.0)).astype(np.uint8)
-    Image.fromarray(img, mode="L").save(pgm_path)
+    if mode == "trinary":
+        Image.fromarray(img, mode="L").save(pgm_path)
+    else:
+        alpha = np.where(data >= 0, 255, 0).astype(np.uint8)
+        Image.fromarray(np.stack([img, alpha], axis=-1), mode="LA").save(pgm_path)
     meta = {
         "image": pgm_path.name,
         "mode": mode,

@@ -1,0 +1,91 @@
+import math
+
+import numpy as np
+import pytest
+from scipy.ndimage import label
+
+from activeslam.config import from_dict
+from activeslam.errors import ConfigError, WorldError
+from activeslam.world import BUILTIN_WORLDS, Box, World, load_world, rasterize, wrap_angle
+from activeslam.world.procedural import ProceduralConfig
+
+
+def _component_of(world, x, y):
+    labels, _ = label(~world.occupied)
+    gx, gy = world.world_to_grid(x, y)
+    return labels[int(gy), int(gx)]
+
+
+@pytest.mark.parametrize("name", sorted(BUILTIN_WORLDS) + ["procedural:0", "procedural:5"])
+def test_world_spawns_are_free_and_connected(name):
+    world = load_world(name)
+    comps = {_component_of(world, x, y) for x, y, _ in world.spawns}
+    assert len(comps) == 1 and 0 not in comps
+    # the robot (Kobuki, 0.177 m) fits at every spawn
+    for x, y, _ in world.spawns:
+        gx, gy = world.world_to_grid(x, y)
+        assert world.clearance()[int(gy), int(gx)] > 0.21
+    # closed: the spawn's free component does not touch the map border
+    labels, _ = label(~world.occupied)
+    border = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
+    assert comps.isdisjoint(set(border.tolist()))
+
+
+def test_procedural_is_seeded():
+    a, b, c = load_world("procedural:11"), load_world("procedural:11"), load_world("procedural:12")
+    np.testing.assert_array_equal(a.heights, b.heights)
+    assert a.spawns == b.spawns
+    assert not np.array_equal(a.heights, c.heights) or a.spawns != c.spawns
+
+
+def test_procedural_has_rooms_and_obstacles():
+    heights = set()
+    for seed in range(5):
+        heights |= set(np.unique(load_world(f"procedural:{seed}").heights).tolist())
+    assert {0.4, 0.75, 1.2} & heights and 1.0 in heights
+
+
+def test_spawn_inside_obstacle_is_an_error():
+    with pytest.raises(WorldError, match="spawn 0"):
+        rasterize([Box(0, 0, 0, 1, 1)], spawns=[(0.0, 0.0, 0.0)], name="t")
+
+
+def test_unknown_world_names():
+    with pytest.raises(WorldError, match="circuit2"):
+        load_world("circuit3")
+    with pytest.raises(WorldError, match="SEED"):
+        load_world("procedural:x")
+
+
+def test_rasterized_box_covers_its_footprint():
+    box = Box(1.0, 2.0, 0.3, 2.0, 0.15, 0.8)
+    world = rasterize([box], resolution=0.05)
+    # points well inside the box are occupied with its height, points outside free
+    for t in np.linspace(-0.9, 0.9, 7):
+        x, y = 1.0 + t * math.cos(0.3), 2.0 + t * math.sin(0.3)
+        gx, gy = world.world_to_grid(x, y)
+        assert world.heights[int(gy), int(gx)] == pytest.approx(0.8)
+    assert world.is_free(1.0 - 0.3 * math.sin(0.3), 2.0 + 0.3 * math.cos(0.3))
+
+
+def test_world_grid_transform_round_trip_with_yaw():
+    world = World(np.zeros((10, 20), np.float32), 0.1, (1.0, -2.0, 0.7))
+    gx, gy = world.world_to_grid(np.array([0.3, 2.0]), np.array([1.0, -1.5]))
+    x, y = world.grid_to_world(gx, gy)
+    np.testing.assert_allclose(x, [0.3, 2.0])
+    np.testing.assert_allclose(y, [1.0, -1.5])
+
+
+def test_wrap_angle():
+    np.testing.assert_allclose(
+        wrap_angle([math.pi, -math.pi, 3 * math.pi, 0.5]), [math.pi] * 3 + [0.5]
+    )
+
+
+def test_config_rejects_unknown_and_ill_typed_keys():
+    with pytest.raises(ConfigError, match="valid keys"):
+        from_dict(ProceduralConfig, {"widht": 3})
+    with pytest.raises(ConfigError, match="width"):
+        from_dict(ProceduralConfig, {"width": "wide"})
+    cfg = from_dict(ProceduralConfig, {"width": 12, "n_spawns": 2})
+    assert cfg.width == 12.0 and cfg.n_spawns == 2
