@@ -137,3 +137,34 @@ def test_depth_noise_grows_with_depth():
         d_near.append(sim.reset(np.array([[2.0, 0.0, 0.0]])).depth[0, 0, 10, 16])
         d_far.append(sim.reset(np.array([[0.5, 0.0, 0.0]])).depth[0, 0, 10, 16])
     assert np.std(d_far) > 3 * np.std(d_near) > 0
+
+
+def test_sphere_traced_lidar_equals_plain_dda():
+    from activeslam.sim.raycast import cast_lidar, lidar_skip_field
+    from activeslam.world import load_world
+
+    world = load_world("house")
+    rng = np.random.default_rng(0)
+    free = world.free_poses(0.2)
+    pick = free[rng.choice(len(free), 40, replace=False)]
+    gx, gy = world.world_to_grid(pick[:, 0], pick[:, 1])
+    yaw = rng.uniform(-np.pi, np.pi, 40)
+    angles = np.linspace(-np.pi, np.pi, 720, endpoint=False)
+    for mount in (0.2, 0.6):
+        skip = lidar_skip_field(world.heights, mount)
+        traced = np.empty((40, 720), np.float32)
+        plain = np.empty((40, 720), np.float32)
+        cast_lidar(world.heights, skip, world.resolution, gx, gy, yaw, angles, 3.5, mount, traced)
+        cast_lidar(
+            world.heights,
+            np.zeros((1, 1), np.float32),
+            world.resolution,
+            gx,
+            gy,
+            yaw,
+            angles,
+            3.5,
+            mount,
+            plain,
+        )
+        np.testing.assert_allclose(traced, plain, rtol=0, atol=1e-4)

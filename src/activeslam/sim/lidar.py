@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from activeslam.errors import ConfigError
-from activeslam.sim.raycast import cast_lidar
+from activeslam.sim.raycast import cast_lidar, lidar_skip_field
 
 __all__ = ["LidarConfig", "Lidar"]
 
@@ -51,6 +51,14 @@ class Lidar:
     def __init__(self, config: LidarConfig):
         self.config = config
         self.angles = config.angles.astype(np.float64)
+        self._skip: dict[int, np.ndarray] = {}
+
+    def skip_field(self, world) -> np.ndarray:
+        """Sphere-tracing jumps for ``world`` (computed once per world)."""
+        key = id(world.heights)
+        if key not in self._skip:
+            self._skip = {key: lidar_skip_field(world.heights, self.config.mount_height)}
+        return self._skip[key]
 
     def true_ranges(self, world, grid_poses: np.ndarray) -> np.ndarray:
         """Noise-free ranges (N, B) [m] to the first obstacle; ``inf`` beyond range_max."""
@@ -58,6 +66,7 @@ class Lidar:
         out = np.empty((n, self.config.n_beams), dtype=np.float32)
         cast_lidar(
             world.heights,
+            self.skip_field(world),
             world.resolution,
             grid_poses[:, 0],
             grid_poses[:, 1],

@@ -14,7 +14,7 @@ import math
 import numba as nb
 import numpy as np
 
-__all__ = ["cast_lidar", "render_depth", "body_clearance"]
+__all__ = ["cast_lidar", "lidar_skip_field", "render_depth", "body_clearance"]
 
 _INF = np.inf
 
@@ -65,11 +65,42 @@ def _ray_distance(heights, gx, gy, dx, dy, t_limit, min_height):
 
 
 @nb.njit(cache=True)
-def cast_lidar(heights, resolution, gx, gy, gyaw, beam_angles, range_max, min_height, out):
+def _traced_distance(heights, skip, gx, gy, dx, dy, t_limit, min_height):
+    """:func:`_ray_distance` accelerated by sphere tracing on a clearance field.
+
+    ``skip[iy, ix]`` is a safe distance (cells) from anywhere in cell (ix, iy) to the
+    nearest cell taller than ``min_height`` (the EDT between cell centres minus
+    one cell diagonal). Where it is large the ray jumps ahead by it; near
+    obstacles it falls back to exact DDA, so results equal plain DDA's.
+    """
+    rows, cols = heights.shape
+    t0 = 0.0
+    while True:
+        x = gx + t0 * dx
+        y = gy + t0 * dy
+        ix = int(math.floor(x))
+        iy = int(math.floor(y))
+        if ix < 0 or iy < 0 or ix >= cols or iy >= rows:
+            break
+        jump = skip[iy, ix]
+        if jump < 2.0:
+            break
+        t0 += jump
+        if t0 > t_limit:
+            return _INF
+    # exact DDA from the last safe point (at most a few cells to the obstacle)
+    t = _ray_distance(heights, gx + t0 * dx, gy + t0 * dy, dx, dy, t_limit - t0, min_height)
+    return t0 + t
+
+
+@nb.njit(cache=True)
+def cast_lidar(heights, skip, resolution, gx, gy, gyaw, beam_angles, range_max, min_height, out):
     """True LiDAR ranges [m] for robots at grid poses ``(gx, gy, gyaw)``.
 
     Args:
         heights: (rows, cols) float32 obstacle heights.
+        skip: (rows, cols) float32 safe jump distances for ``min_height`` (see
+            :func:`lidar_skip_field`), or a (1, 1) array to disable sphere tracing.
         resolution: metres per cell.
         gx, gy, gyaw: (N,) robot poses in the grid frame (cells, radians).
         beam_angles: (B,) beam angles relative to the robot heading.
@@ -80,11 +111,31 @@ def cast_lidar(heights, resolution, gx, gy, gyaw, beam_angles, range_max, min_he
     n = gx.shape[0]
     nb_ = beam_angles.shape[0]
     t_limit = range_max / resolution
+    traced = skip.shape[0] == heights.shape[0] and skip.shape[1] == heights.shape[1]
     for i in range(n):
         for b in range(nb_):
             a = gyaw[i] + beam_angles[b]
-            t = _ray_distance(heights, gx[i], gy[i], math.cos(a), math.sin(a), t_limit, min_height)
+            ca, sa = math.cos(a), math.sin(a)
+            if traced:
+                t = _traced_distance(heights, skip, gx[i], gy[i], ca, sa, t_limit, min_height)
+            else:
+                t = _ray_distance(heights, gx[i], gy[i], ca, sa, t_limit, min_height)
             out[i, b] = t * resolution if t <= t_limit else _INF
+
+
+def lidar_skip_field(heights: np.ndarray, min_height: float) -> np.ndarray:
+    """Safe sphere-tracing jumps (cells) for obstacles taller than ``min_height``.
+
+    From any point of a cell, the nearest obstacle cell is at least the distance
+    between the two cell centres minus one cell diagonal (sqrt 2) away; the map
+    border counts as an obstacle.
+    """
+    from scipy.ndimage import distance_transform_edt
+
+    # compare in float64, as the numba kernels do (NumPy would compare in float32)
+    blocked = np.pad(heights.astype(np.float64) > min_height, 1, constant_values=True)
+    edt = distance_transform_edt(~blocked)[1:-1, 1:-1]
+    return np.maximum(edt - math.sqrt(2.0) - 1e-6, 0.0).astype(np.float32)
 
 
 @nb.njit(cache=True)
@@ -140,36 +191,36 @@ def render_depth(
                     t_out = tmy
                 outside = ix < 0 or iy < 0 or ix >= cols or iy >= rows
                 hc = 1e9 if outside else heights[iy, ix]
-                r_in = t_in * res
-                r_out = min(t_out, t_limit) * res
-                for v in range(h):
-                    if resolved[v]:
-                        continue
-                    slope = cphi * row_tan[v]
-                    if slope > 0.0 and cam_height / slope <= r_in:
-                        resolved[v] = 1  # floor reached before this cell
-                        remaining -= 1
-                        continue
-                    if hc <= 0.0:
-                        continue
-                    z_in = cam_height - r_in * slope
-                    r_hit = -1.0
-                    if 0.0 <= z_in <= hc:
-                        r_hit = r_in
-                    elif z_in > hc and slope > 0.0:
-                        z_out = cam_height - r_out * slope
-                        if z_out <= hc:
-                            r_hit = (cam_height - hc) / slope
-                    if r_hit >= 0.0:
-                        d = r_hit * cphi
-                        if d < near or d > far:
-                            depth_out[i, 0, v, u] = 0.0
-                            label_out[i, v, u] = 0
-                        else:
-                            depth_out[i, 0, v, u] = d
-                            label_out[i, v, u] = 2
-                        resolved[v] = 1
-                        remaining -= 1
+                if hc > 0.0:
+                    # Only obstacle cells can resolve a pixel; floor pixels whose floor
+                    # point lies before this cell are resolved (as floor) here too.
+                    r_in = t_in * res
+                    r_out = min(t_out, t_limit) * res
+                    for v in range(h):
+                        if resolved[v]:
+                            continue
+                        slope = cphi * row_tan[v]
+                        if slope > 0.0 and cam_height <= r_in * slope:
+                            resolved[v] = 1  # the floor comes before this cell
+                            remaining -= 1
+                            continue
+                        z_in = cam_height - r_in * slope
+                        r_hit = -1.0
+                        if 0.0 <= z_in <= hc:
+                            r_hit = r_in
+                        elif z_in > hc and slope > 0.0:
+                            if cam_height - r_out * slope <= hc:
+                                r_hit = (cam_height - hc) / slope
+                        if r_hit >= 0.0:
+                            d = r_hit * cphi
+                            if d < near or d > far:
+                                depth_out[i, 0, v, u] = 0.0
+                                label_out[i, v, u] = 0
+                            else:
+                                depth_out[i, 0, v, u] = d
+                                label_out[i, v, u] = 2
+                            resolved[v] = 1
+                            remaining -= 1
                 if outside:
                     break
                 t_in = t_out
