@@ -39,7 +39,7 @@ def _explore(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from activeslam.demo import run_demo
+    from activeslam.report.demo import run_demo
 
     report = run_demo(Path(args.out), quick=args.quick)
     print(f"report: {report}")
