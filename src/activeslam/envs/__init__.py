@@ -1,1 +1,57 @@
-"""activeslam.envs"""
+"""Gymnasium environments of the thesis's active-SLAM task (``ActiveSLAM-v0``).
+
+Importing this package registers ``ActiveSLAM-v0`` with Gymnasium and imports
+nothing heavy: the env classes load on first use (PEP 562 ``__getattr__``).
+
+- :class:`ActiveSLAMEnv`: one robot (``gymnasium.make("ActiveSLAM-v0")``);
+- :class:`ActiveSLAMVectorEnv`: N robots in one batched simulator
+  (``gymnasium.make_vec("ActiveSLAM-v0", num_envs=16)``), next-step autoreset;
+- :class:`RewardConfig`, :func:`thesis_reward`: the reward, thesis eq 3.6;
+- :class:`EnvConfig`: every option, typed;
+- ``wrappers``: observation perturbations (Gaussian, dropout, salt-and-pepper, blur)
+  that record the perturbation for SNR.
+
+See ``docs/envs.md``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from activeslam.envs.registration import ENV_ID, register_envs
+
+_LAZY = {
+    "ActiveSLAMEnv": "activeslam.envs.env",
+    "ActiveSLAMVectorEnv": "activeslam.envs.vector_env",
+    "EnvConfig": "activeslam.envs.config",
+    "RewardConfig": "activeslam.envs.reward",
+    "reward_terms": "activeslam.envs.reward",
+    "thesis_reward": "activeslam.envs.reward",
+    "Blur": "activeslam.envs.wrappers",
+    "GaussianNoise": "activeslam.envs.wrappers",
+    "PixelDropout": "activeslam.envs.wrappers",
+    "SaltAndPepper": "activeslam.envs.wrappers",
+    "PerturbObservation": "activeslam.envs.wrappers",
+    "VectorPerturbObservation": "activeslam.envs.wrappers",
+    "apply_blur": "activeslam.envs.wrappers",
+    "apply_dropout": "activeslam.envs.wrappers",
+    "apply_gaussian": "activeslam.envs.wrappers",
+    "apply_salt_and_pepper": "activeslam.envs.wrappers",
+    "snr_db": "activeslam.envs.wrappers",
+}
+
+__all__ = ["ENV_ID", "register_envs", *_LAZY]
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'activeslam.envs' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -1,0 +1,294 @@
+"""The engine both environments share: N robots, one batched simulator, one SLAM each.
+
+:class:`ActiveSLAMEnv` is this engine with N = 1 and :class:`ActiveSLAMVectorEnv`
+with N robots, so sub-environment ``i`` of a vector env runs the same code, on the
+same numbers, as a single env seeded the same way (tested bit for bit).
+
+Per robot ``i`` the engine holds a Gymnasium ``np_random`` generator (the single
+env's own, or the vector env's ``i``-th). Every reset of robot ``i`` draws, in this
+order, from that generator only: the spawn pose (``random`` mode), then the seed
+of the simulator robot's noise generator (``sim.set_rng``). Nothing else is random.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from activeslam.envs.config import EnvConfig
+from activeslam.envs.reward import reward_terms
+from activeslam.errors import ConfigError
+from activeslam.sim import THESIS_ACTIONS, BatchSimulator
+from activeslam.slam import ActiveSlam
+from activeslam.world import World, load_world
+
+__all__ = ["Engine", "EngineStep"]
+
+_SEED_HIGH = 2**63 - 1
+
+
+@dataclass
+class EngineStep:
+    """One step (or reset) of all N robots; arrays with a first axis N, freshly allocated."""
+
+    depth: np.ndarray | None
+    """(N, 1, H, W) float32 z-depth [m], non-finite values replaced by 0."""
+    lidar: np.ndarray
+    """(N, B) float32 ranges [m], no return = ``inf`` (what SLAM gets)."""
+    reward: np.ndarray
+    """(N,) float64 reward, thesis eq 3.6."""
+    reward_base: np.ndarray
+    """(N,) the reward's base term (-100, 1 or -0.1)."""
+    reward_uncertainty: np.ndarray
+    """(N,) the reward's tanh(eta / D-opt) term (0 on a collision)."""
+    terminated: np.ndarray
+    """(N,) bool: collision."""
+    truncated: np.ndarray
+    """(N,) bool: the episode reached ``max_episode_steps``."""
+    d_opt: np.ndarray
+    """(N,) the SLAM uncertainty the reward used (D-opt of the pose covariance, or of the
+    graph when ``SlamConfig.graph_criterion``)."""
+    coverage: np.ndarray
+    """(N,) fraction of the world's free space the SLAM map has seen (at the last keyframe)."""
+    pose: np.ndarray
+    """(N, 3) true pose (x, y, yaw)."""
+    pose_estimate: np.ndarray
+    """(N, 3) SLAM estimate (x, y, yaw)."""
+    pose_covariance: np.ndarray
+    """(N, 3, 3) SLAM covariance, (x, y, theta) tangent order (GTSAM Pose2)."""
+    keyframe: np.ndarray
+    """(N,) bool: SLAM added a keyframe this step."""
+    loop_closure: np.ndarray
+    """(N,) bool: SLAM closed a loop this step."""
+    n_nonfinite: np.ndarray
+    """(N,) int: NaN/Inf sensor values replaced this step (depth -> 0, LiDAR NaN -> inf)."""
+    episode_step: np.ndarray
+    """(N,) int: steps taken in the current episode."""
+
+
+class Engine:
+    """N robots of the ActiveSLAM task (see module docstring).
+
+    Args:
+        config: the env configuration.
+        n: number of robots.
+        world: a loaded world, or ``None`` to load ``config.world``.
+        record_trajectory: keep each episode's true poses (for rendering).
+    """
+
+    def __init__(
+        self,
+        config: EnvConfig,
+        n: int,
+        world: World | None = None,
+        record_trajectory: bool = False,
+    ):
+        self.config = config
+        self.n = n
+        self.world = load_world(config.world) if world is None else world
+        self.sim = BatchSimulator(self.world, n, config=config.sim, seed=list(range(n)))
+        lid = config.sim.lidar
+        self.range_max = float(lid.range_max)
+        self.depth_far = float(config.sim.camera.far)
+        self.slams = [ActiveSlam(config.slam, lid.angles, lid.range_max) for _ in range(n)]
+        self.actions = THESIS_ACTIONS
+        self._velocity = np.asarray(THESIS_ACTIONS.commands, dtype=np.float64)
+        self._turning = THESIS_ACTIONS.is_turn(np.arange(len(THESIS_ACTIONS)))
+        self._spawns = self._spawn_table()
+        # Per-robot episode state.
+        self.episode_step = np.zeros(n, dtype=np.int64)
+        self.episodes = np.zeros(n, dtype=np.int64)
+        self.coverage = np.zeros(n)
+        self._kf_count = np.zeros(n, dtype=np.int64)
+        self._pose_est = np.zeros((n, 3))
+        self._pose_cov = np.zeros((n, 3, 3))
+        self._d_opt = np.zeros(n)
+        self._kf = np.zeros(n, dtype=bool)
+        self._lc = np.zeros(n, dtype=bool)
+        self.last_depth: np.ndarray | None = None
+        self.record_trajectory = record_trajectory
+        cap = config.max_episode_steps + 1
+        self._traj = np.zeros((n, cap, 3)) if record_trajectory else None
+        self._traj_len = np.zeros(n, dtype=np.int64)
+
+    # ----------------------------------------------------------------- spawns
+    def _spawn_table(self):
+        cfg, w = self.config, self.world
+        if cfg.spawn in ("fixed", "cycle") and not w.spawns:
+            raise ConfigError(f"world {w.name!r} has no spawn poses; use spawn='random'")
+        if cfg.spawn == "fixed" and not 0 <= cfg.spawn_index < len(w.spawns):
+            raise ConfigError(
+                f"spawn_index={cfg.spawn_index} out of range: world {w.name!r} has "
+                f"{len(w.spawns)} spawn(s)"
+            )
+        if cfg.spawn == "random":
+            free = w.free_poses(cfg.spawn_clearance)
+            if len(free) == 0:
+                raise ConfigError(
+                    f"world {w.name!r} has no free cell {cfg.spawn_clearance} m from obstacles; "
+                    "lower spawn_clearance"
+                )
+            return free
+        return np.asarray(w.spawns, dtype=np.float64)
+
+    def _spawn_pose(self, i: int, rng: np.random.Generator) -> np.ndarray:
+        mode = self.config.spawn
+        if mode == "fixed":
+            return self._spawns[self.config.spawn_index].copy()
+        if mode == "cycle":
+            return self._spawns[self.episodes[i] % len(self._spawns)].copy()
+        xy = self._spawns[rng.integers(len(self._spawns))]
+        yaw = rng.uniform(-math.pi, math.pi)
+        return np.array([xy[0], xy[1], yaw])
+
+    # ------------------------------------------------------------------ reset
+    def reset(
+        self,
+        index: Sequence[int],
+        rngs: Sequence[np.random.Generator],
+        poses: np.ndarray | None = None,
+    ) -> EngineStep:
+        """Start new episodes for robots ``index``, drawing from their ``rngs``.
+
+        Other robots are untouched: their simulator noise generators are restored
+        after the (all-robot) sensor pass of ``BatchSimulator.reset``. Rows of
+        robots outside ``index`` in the returned step are meaningless.
+        """
+        index = [int(i) for i in index]
+        start = np.empty((len(index), 3))
+        for k, (i, rng) in enumerate(zip(index, rngs, strict=True)):
+            pose = self._spawn_pose(i, rng) if poses is None else np.asarray(poses[k], float)
+            start[k] = pose
+            self.sim.set_rng(i, np.random.default_rng(int(rng.integers(_SEED_HIGH))))
+        others = [j for j in range(self.n) if j not in set(index)]
+        saved = [self.sim.rngs[j].bit_generator.state for j in others]
+        st = self.sim.reset(start, index=np.asarray(index))
+        for j, state in zip(others, saved, strict=True):
+            self.sim.rngs[j].bit_generator.state = state
+        depth, lidar, n_bad = self._sanitise(st.depth, st.lidar)
+        for i in index:
+            slam = self.slams[i]
+            slam.reset(st.pose[i], lidar[i])
+            self._pose_est[i] = slam.pose
+            self._pose_cov[i] = slam.covariance
+            self._d_opt[i] = slam.uncertainty()
+            self.coverage[i] = slam.coverage(self.world) if self.config.coverage_interval else 0.0
+            self.episode_step[i] = 0
+            self.episodes[i] += 1
+            self._kf_count[i] = 0
+        if self._traj is not None:
+            self._traj[index, 0] = st.pose[index]
+            self._traj_len[index] = 1
+        zeros = np.zeros(self.n)
+        false = np.zeros(self.n, dtype=bool)
+        self.last_depth = depth
+        return EngineStep(
+            depth=depth,
+            lidar=lidar,
+            reward=zeros,
+            reward_base=zeros.copy(),
+            reward_uncertainty=zeros.copy(),
+            terminated=false,
+            truncated=false.copy(),
+            d_opt=self._d_opt.copy(),
+            coverage=self.coverage.copy(),
+            pose=st.pose,
+            pose_estimate=self._pose_est.copy(),
+            pose_covariance=self._pose_cov.copy(),
+            keyframe=false.copy(),
+            loop_closure=false.copy(),
+            n_nonfinite=n_bad,
+            episode_step=self.episode_step.copy(),
+        )
+
+    # ------------------------------------------------------------------- step
+    def step(self, actions: np.ndarray, active: np.ndarray | None = None) -> EngineStep:
+        """Advance all robots with integer ``actions`` (N,), already validated.
+
+        SLAM and coverage are updated only for robots in ``active`` (default all):
+        the vector env's autoresetting robots are stepped by the simulator (it moves
+        all robots at once) but reset right after, so their SLAM is skipped.
+        """
+        st = self.sim.step(self._velocity[actions])
+        turning = self._turning[actions]
+        depth, lidar, n_bad = self._sanitise(st.depth, st.lidar)
+        d_opt, pose_est, pose_cov = self._d_opt, self._pose_est, self._pose_cov
+        kf, lc = self._kf, self._lc
+        kf[:] = False
+        lc[:] = False
+        interval = self.config.coverage_interval
+        world = self.world
+        odom_delta, odom_cov = st.odom_delta, st.odom_cov
+        for i, slam in enumerate(self.slams):
+            if active is not None and not active[i]:
+                continue
+            est = slam.update(odom_delta[i], odom_cov[i], lidar[i])
+            d_opt[i] = est.uncertainty
+            pose_est[i] = est.pose
+            pose_cov[i] = est.covariance
+            if est.keyframe:
+                kf[i] = True
+                self._kf_count[i] += 1
+                if interval and self._kf_count[i] % interval == 0:
+                    self.coverage[i] = slam.coverage(world)
+            if est.loop_closure:
+                lc[i] = True
+        base, bonus = reward_terms(st.collided, turning, d_opt, self.config.reward)
+        self.episode_step += 1
+        if self._traj is not None:
+            cols = np.minimum(self._traj_len, self._traj.shape[1] - 1)
+            self._traj[np.arange(self.n), cols] = st.pose
+            self._traj_len = cols + 1
+        self.last_depth = depth
+        return EngineStep(
+            depth=depth,
+            lidar=lidar,
+            reward=base + bonus,
+            reward_base=base,
+            reward_uncertainty=bonus,
+            terminated=st.collided.copy(),
+            truncated=self.episode_step >= self.config.max_episode_steps,
+            d_opt=d_opt.copy(),
+            coverage=self.coverage.copy(),
+            pose=st.pose,
+            pose_estimate=pose_est.copy(),
+            pose_covariance=pose_cov.copy(),
+            keyframe=kf.copy(),
+            loop_closure=lc.copy(),
+            n_nonfinite=n_bad,
+            episode_step=self.episode_step.copy(),
+        )
+
+    # -------------------------------------------------------------- sensors
+    @staticmethod
+    def _sanitise(depth: np.ndarray | None, lidar: np.ndarray):
+        """Replace NaN/Inf depth by 0 (thesis: NaN -> 0) and NaN/-inf LiDAR by inf (no return).
+
+        Returns (depth, lidar, per-robot count of replaced values). ``+inf`` LiDAR
+        ranges are the valid no-return reading and are not counted.
+        """
+        n = lidar.shape[0]
+        counts = np.zeros(n, dtype=np.int64)
+        if depth is not None:
+            bad = ~np.isfinite(depth)
+            if bad.any():
+                depth = np.where(bad, np.float32(0.0), depth)
+                counts += bad.reshape(n, -1).sum(axis=1)
+        bad = np.isnan(lidar) | (lidar == -np.inf)
+        if bad.any():
+            lidar = np.where(bad, np.float32(np.inf), lidar)
+            counts += bad.sum(axis=1)
+        return depth, lidar, counts
+
+    def lidar_observation(self, lidar: np.ndarray) -> np.ndarray:
+        """LiDAR ranges as observed: no return (inf) reads ``range_max``."""
+        return np.minimum(lidar, np.float32(self.range_max))
+
+    def trajectory(self, i: int) -> np.ndarray:
+        """True poses of robot ``i``'s current episode (needs ``record_trajectory``)."""
+        if self._traj is None:
+            return np.zeros((0, 3))
+        return self._traj[i, : self._traj_len[i]]

@@ -1,0 +1,207 @@
+"""A native Gymnasium vector env: N robots stepped in one batched simulator call."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from activeslam.envs.config import EnvConfig, make_env_config
+from activeslam.envs.core import Engine, EngineStep
+from activeslam.envs.env import render_robot
+from activeslam.envs.spaces import action_space, check_actions, observation_space
+from activeslam.errors import ConfigError
+from activeslam.world import World
+
+__all__ = ["ActiveSLAMVectorEnv"]
+
+_INFO_KEYS = (
+    "reward_base",
+    "reward_uncertainty",
+    "d_opt",
+    "coverage",
+    "pose",
+    "pose_estimate",
+    "pose_covariance",
+    "keyframe",
+    "loop_closure",
+    "n_nonfinite",
+    "episode_step",
+)
+
+
+class ActiveSLAMVectorEnv(VectorEnv):
+    """``num_envs`` independent ``ActiveSLAM-v0`` robots in one world, stepped together.
+
+    One :class:`~activeslam.sim.BatchSimulator` moves and senses all robots in one
+    call; each robot has its own :class:`~activeslam.slam.ActiveSlam`. Spaces,
+    reward, episode ends and info keys are those of
+    :class:`~activeslam.envs.ActiveSLAMEnv` (info values are arrays over robots,
+    each key with a ``_key`` mask as Gymnasium vector envs do).
+
+    Seeding: ``reset(seed=s)`` seeds sub-env ``i`` with ``s + i`` (a list of seeds
+    is taken as is), like :class:`gymnasium.vector.SyncVectorEnv`; sub-env ``i``
+    then produces bit for bit the rollout of ``ActiveSLAMEnv`` reset with seed
+    ``s + i`` and given the same actions (including its autoresets, below).
+
+    Autoreset (``metadata["autoreset_mode"]`` = ``AutoresetMode.NEXT_STEP``, the
+    Gymnasium 1.x default): after a step where sub-env ``i`` is terminated or
+    truncated, the *next* ``step()`` ignores action ``i``, resets sub-env ``i`` and
+    returns its reset observation with reward 0, ``terminated = truncated = False``
+    and the reset's info. So the final observation of an episode is the one
+    returned with ``terminated``/``truncated`` True.
+
+    ``reset(options={"reset_mask": mask})`` resets only the masked sub-envs and
+    ``options={"poses": (N, 3)}`` gives explicit start poses.
+
+    Args:
+        num_envs: number of robots.
+        render_mode: ``None`` or ``"rgb_array"`` (``render()`` returns one frame per robot).
+        config: an :class:`~activeslam.envs.EnvConfig`; keyword arguments override it.
+    """
+
+    metadata = {
+        "render_modes": ["rgb_array"],
+        "render_fps": 5,
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
+
+    def __init__(
+        self,
+        num_envs: int = 16,
+        render_mode: str | None = None,
+        config: EnvConfig | None = None,
+        **kwargs: Any,
+    ):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ConfigError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        world = kwargs.pop("world", None)
+        if isinstance(world, World):
+            kwargs["world"] = world.name
+        elif world is not None:
+            kwargs["world"] = world
+        self.config = make_env_config(config, kwargs, extra=("num_envs", "render_mode", "config"))
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ConfigError(
+                f"render_mode={render_mode!r}; valid: {self.metadata['render_modes']} or None"
+            )
+        self.num_envs = num_envs
+        self.render_mode = render_mode
+        self._engine = Engine(
+            self.config,
+            num_envs,
+            world=world if isinstance(world, World) else None,
+            record_trajectory=render_mode is not None,
+        )
+        self.world = self._engine.world
+        self.single_observation_space = observation_space(self.config)
+        self.single_action_space = action_space()
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._obs_kind = self.config.obs
+        self._rngs: list[np.random.Generator] | None = None
+        self._autoreset = np.zeros(num_envs, dtype=bool)
+        self._mask = np.ones(num_envs, dtype=bool)
+        self._mask.setflags(write=False)
+        self._renderer = None
+
+    # ----------------------------------------------------------------- API
+    def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
+        n = self.num_envs
+        if seed is None:
+            seeds = [None] * n
+        elif isinstance(seed, int | np.integer):
+            seeds = [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"need {n} seeds, got {len(seeds)}")
+        super().reset(seed=None if seed is None else seeds[0])
+        if self._rngs is None:
+            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+        else:
+            for i, s in enumerate(seeds):
+                if s is not None:
+                    self._rngs[i] = seeding.np_random(s)[0]
+        options = options or {}
+        mask = np.asarray(options.get("reset_mask", np.ones(n, dtype=bool)), dtype=bool)
+        if mask.shape != (n,):
+            raise ValueError(f"options['reset_mask'] must have shape ({n},), got {mask.shape}")
+        index = np.flatnonzero(mask)
+        poses = options.get("poses")
+        if poses is not None:
+            poses = np.asarray(poses, dtype=np.float64).reshape(n, 3)[index]
+        out = self._engine.reset(index, [self._rngs[i] for i in index], poses)
+        self._autoreset[index] = False
+        return self._observations(out), self._infos(out)
+
+    def step(self, actions):
+        if self._rngs is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        a = check_actions(actions, self.num_envs)
+        eng = self._engine
+        resetting = np.flatnonzero(self._autoreset)
+        if resetting.size == 0:
+            out = eng.step(a)
+        else:
+            # NEXT_STEP autoreset: the simulator moves every robot, then the finished
+            # ones are reset (their step and SLAM update are discarded / skipped).
+            out = eng.step(a, active=~self._autoreset)
+            reset = eng.reset(resetting, [self._rngs[i] for i in resetting])
+            _merge_rows(out, reset, resetting)
+        self._autoreset = out.terminated | out.truncated
+        return (
+            self._observations(out),
+            out.reward,
+            out.terminated,
+            out.truncated,
+            self._infos(out),
+        )
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode; use render_mode='rgb_array'")
+            return None
+        return tuple(render_robot(self, self._engine, i) for i in range(self.num_envs))
+
+    @property
+    def slams(self):
+        """The robots' :class:`~activeslam.slam.ActiveSlam` objects."""
+        return self._engine.slams
+
+    # ------------------------------------------------------------- helpers
+    def _observations(self, out: EngineStep):
+        kind = self._obs_kind
+        if kind == "depth":
+            return out.depth
+        lidar = self._engine.lidar_observation(out.lidar)
+        if kind == "lidar":
+            return lidar
+        return {"depth": out.depth, "lidar": lidar}
+
+    def _infos(self, out: EngineStep) -> dict[str, Any]:
+        m = self._mask
+        info: dict[str, Any] = {"collided": out.terminated, "_collided": m}
+        for key in _INFO_KEYS:
+            info[key] = getattr(out, key)
+            info["_" + key] = m
+        return info
+
+
+def _merge_rows(out: EngineStep, reset: EngineStep, rows: np.ndarray) -> None:
+    """Overwrite ``rows`` of a step with those of a reset (in place)."""
+    for name in EngineStep.__dataclass_fields__:
+        dst = getattr(out, name)
+        if dst is None:
+            continue
+        src = getattr(reset, name)
+        if dst.dtype != src.dtype:  # sanitised arrays keep the simulator's dtypes
+            src = src.astype(dst.dtype)
+        if not dst.flags.writeable:
+            dst = dst.copy()
+            setattr(out, name, dst)
+        dst[rows] = src[rows]
