@@ -69,6 +69,13 @@ class EngineStep:
     """(N,) int: steps taken in the current episode."""
 
 
+def _world_bounds(world: World) -> tuple[float, float, float, float]:
+    """(xmin, ymin, xmax, ymax) of the world's map [m]: the SLAM map covers the world."""
+    rows, cols = world.shape
+    xs, ys = world.grid_to_world(np.array([0, cols, 0, cols]), np.array([0, 0, rows, rows]))
+    return float(xs.min()), float(ys.min()), float(xs.max()), float(ys.max())
+
+
 class Engine:
     """N robots of the ActiveSLAM task (see module docstring).
 
@@ -93,7 +100,10 @@ class Engine:
         lid = config.sim.lidar
         self.range_max = float(lid.range_max)
         self.depth_far = float(config.sim.camera.far)
-        self.slams = [ActiveSlam(config.slam, lid.angles, lid.range_max) for _ in range(n)]
+        bounds = _world_bounds(self.world)
+        self.slams = [
+            ActiveSlam(config.slam, lid.angles, lid.range_max, map_bounds=bounds) for _ in range(n)
+        ]
         self.actions = THESIS_ACTIONS
         self._velocity = np.asarray(THESIS_ACTIONS.commands, dtype=np.float64)
         self._turning = THESIS_ACTIONS.is_turn(np.arange(len(THESIS_ACTIONS)))

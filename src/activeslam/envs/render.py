@@ -93,8 +93,8 @@ class Renderer:
         if slam_map is not None:
             self._overlay_map(grid, slam_map)
         img = np.repeat(np.repeat(grid[::-1], self.scale, axis=0), self.scale, axis=1)
-        self._draw_polyline(img, true_trajectory, _TRUE)
         self._draw_polyline(img, estimate_trajectory, _ESTIMATE)
+        self._draw_polyline(img, true_trajectory, _TRUE)
         p = np.asarray(pose, dtype=np.float64)
         row, col = self._to_pixels(p[None, :2])
         self._draw_points(img, row, col, _ROBOT, radius=max(2, self.scale * 2))
