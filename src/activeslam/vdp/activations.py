@@ -62,8 +62,47 @@ class VDPReLU(_Taylor):
         return F.relu(mu), (mu > 0).to(mu.dtype)
 
 
+class _Elu1Taylor(torch.autograd.Function):
+    """(mu, v) -> (elu(mu), v g^2) for alpha = 1, with a hand-written backward.
+
+    g = elu'(mu) = min(elu(mu) + 1, 1) = e^min(mu, 0). d/dmu (v g^2) = 2 v g^2 1[mu < 0].
+    Same values as autograd through the ops, but no comparison / ``where`` kernels (slow on
+    CPU): about half the elementwise time of a training step's ELU.
+    """
+
+    @staticmethod
+    def forward(mu: Tensor, v: Tensor) -> tuple[Tensor, Tensor]:
+        y = F.elu(mu)
+        g = (y + 1.0).clamp(max=1.0)
+        g2 = g * g
+        return y, v * g2
+
+    @staticmethod
+    def setup_context(ctx, inputs, output) -> None:
+        mu, v = inputs
+        y, _ = output
+        ctx.save_for_backward(mu, v, y)
+
+    @staticmethod
+    def backward(ctx, dy: Tensor, dv_out: Tensor):
+        mu, v, y = ctx.saved_tensors
+        g = (y + 1.0).clamp(max=1.0)
+        g2 = g * g
+        dv = dv_out * g2
+        # 2 v dv' g^2 where mu < 0, else 0 (threshold_backward keeps entries where -mu > 0)
+        curv = torch.ops.aten.threshold_backward(dv * v * 2.0, -mu, 0.0)
+        return torch.addcmul(curv, dy, g), dv
+
+
 class VDPELU(_Taylor):
-    """ELU(alpha), first-order Taylor: g = 1 for mu > 0, else elu(mu) + alpha."""
+    """ELU(alpha), first-order Taylor: g = 1 for mu > 0, else elu(mu) + alpha = alpha e^mu.
+
+    For alpha = 1 (the thesis's) g = min(elu(mu) + 1, 1), which avoids slow comparison
+    kernels; in training the diagonal case runs through a fused autograd Function
+    (``fast_path``; plain ops under ``no_grad`` so tracing / export see standard ops).
+    """
+
+    fast_path = True
 
     def __init__(self, alpha: float = 1.0, deterministic: bool = False) -> None:
         super().__init__(deterministic)
@@ -74,10 +113,17 @@ class VDPELU(_Taylor):
 
     def _value_and_grad(self, mu: Tensor) -> tuple[Tensor, Tensor]:
         y = F.elu(mu, self.alpha)
-        if self.alpha <= 1.0:
-            # for mu > 0, y + alpha > 1 is clipped to 1; for mu <= 0, y + alpha = alpha e^mu <= 1
-            return y, (y + self.alpha).clamp(max=1.0)
+        if self.alpha == 1.0 and self.fast_path:
+            return y, (y + 1.0).clamp(max=1.0)
         return y, torch.where(mu > 0, torch.ones_like(y), y + self.alpha)
+
+    def forward(self, x: Gaussian | Tensor) -> Gaussian:
+        x = as_gaussian(x)
+        use_fn = self.fast_path and self.alpha == 1.0 and torch.is_grad_enabled()
+        if use_fn and x.var is not None and not self.deterministic:
+            y, v = _Elu1Taylor.apply(x.mean, x.var)
+            return Gaussian(y, var=v)
+        return super().forward(x)
 
     def extra_repr(self) -> str:
         return f"alpha={self.alpha}"

@@ -12,9 +12,9 @@ Diagonal mode (default, ``spatial=False``), input pixels treated as independent:
 The output variances are exact *given* an independent-pixel input; the covariance that a
 convolution creates between neighbouring output pixels is dropped (an approximation). A
 full-covariance input is reduced to its diagonal first. Zero padding counts as
-deterministic zeros. For speed (unit mode) the mean and ``conv(v, M^2)`` are one grouped
-convolution of the stacked input [mu; v], and ``patchsum`` is a one-output-channel
-convolution of ``sum_c (mu^2 + v)``.
+deterministic zeros. For speed (unit mode) ``patchsum`` is computed once per layer as a
+k x k sum-pool of sum_c (mu^2 + v) (one channel), shared by all output units; fusing mean
+and variance into one grouped convolution was measured slower on CPU (docs/vdp.md).
 
 Spatial mode (``spatial=True``, PremiUm-CNN): a full HW x HW covariance per channel,
 channels independent, ``cov`` shaped (B, C, H*W, H*W). With A_jc the (H'W' x HW) matrix of
@@ -92,14 +92,38 @@ class VDPConv2d(nn.Conv2d, VariationalLayer):
         kh, kw = self.kernel_size
         ones = torch.ones(1, 1, kh, kw, dtype=self.weight.dtype, device=self.weight.device)
         self.register_buffer("_ones", ones, persistent=False)
+        self._pool_pad = self._sum_pool_padding()
+
+    # Diagonal unit-variance kernel. "separate" (default, fastest on CPU): mean and
+    # conv(v, M^2) as two convs, patchsum by channel-sum + sum-pool. "grouped": one grouped
+    # conv of [mu; v] (slower on CPU: oneDNN grouped kernels). "naive": a third conv with a
+    # full ones kernel. Kept for benchmarks/bench_vdp.py --impls; all give the same numbers.
+    _impl = "separate"
 
     # -- helpers -------------------------------------------------------------------------
     def _conv(self, x: Tensor, w: Tensor, b: Tensor | None = None, groups: int = 1) -> Tensor:
         return F.conv2d(x, w, b, self.stride, self.padding, self.dilation, groups)
 
+    def _sum_pool_padding(self) -> tuple[int, int] | None:
+        """Padding that makes a k x k sum-pool equal to conv with ones, or None."""
+        if self.dilation != (1, 1):
+            return None
+        kh, kw = self.kernel_size
+        if self.padding == "valid":
+            return (0, 0)
+        if self.padding == "same":
+            return (kh // 2, kw // 2) if kh % 2 and kw % 2 else None
+        ph, pw = self.padding
+        return (ph, pw) if 2 * ph <= kh and 2 * pw <= kw else None
+
     def _patchsum(self, u: Tensor) -> Tensor:
-        """sum over input channels and the kernel window of u: (B, 1, H', W')."""
-        return self._conv(u.sum(1, keepdim=True), self._ones)
+        """sum of u over input channels and each kernel window: (B, 1, H', W')."""
+        u = u.sum(1, keepdim=True)
+        if self._pool_pad is not None:
+            return F.avg_pool2d(
+                u, self.kernel_size, self.stride, self._pool_pad, divisor_override=1
+            )
+        return self._conv(u, self._ones)
 
     def _bias_var(self) -> Tensor | None:
         return None if self.bias_rho is None else F.softplus(self.bias_rho)
@@ -116,27 +140,28 @@ class VDPConv2d(nn.Conv2d, VariationalLayer):
     def _forward_diag(self, x: Gaussian) -> Gaussian:
         mu, M, s = x.mean, self.weight, F.softplus(self.rho)
         v = None if x.is_deterministic else x.diag()
-        mu2 = mu * mu
-        if self.variance == "unit":
-            if v is None:
-                mean = self._conv(mu, M, self.bias)
-                var = self._patchsum(mu2) * s.view(1, -1, 1, 1)
-            else:
-                # one grouped conv: [mu; v] * [M; M^2] -> [mean; conv(v, M^2)]
-                b = (
-                    None
-                    if self.bias is None
-                    else torch.cat([self.bias, torch.zeros_like(self.bias)])
-                )
-                out = self._conv(torch.cat([mu, v], 1), torch.cat([M, M * M], 0), b, groups=2)
-                mean, var = out.chunk(2, 1)
-                var = var + self._patchsum(mu2 + v) * s.view(1, -1, 1, 1)
-        else:
+        second = mu * mu if v is None else torch.addcmul(v, mu, mu)  # E[x^2] = v + mu^2
+        if self.variance == "weight":
             mean = self._conv(mu, M, self.bias)
             if v is None:
-                var = self._conv(mu2, s)
+                var = self._conv(second, s)
             else:
-                var = self._conv(torch.cat([v, mu2 + v], 1), torch.cat([M * M, s], 1))
+                var = self._conv(torch.cat([v, second], 1), torch.cat([M * M, s], 1))
+        elif v is None:
+            mean = self._conv(mu, M, self.bias)
+            var = self._patchsum(second) * s.view(1, -1, 1, 1)
+        elif self._impl == "grouped":
+            b = None if self.bias is None else torch.cat([self.bias, torch.zeros_like(self.bias)])
+            out = self._conv(torch.cat([mu, v], 1), torch.cat([M, M * M], 0), b, groups=2)
+            mean, var = out.chunk(2, 1)
+            var = var + self._conv(second.sum(1, keepdim=True), self._ones) * s.view(1, -1, 1, 1)
+        elif self._impl == "naive":
+            mean = self._conv(mu, M, self.bias)
+            ones = self._ones.expand_as(M)
+            var = self._conv(v, M * M) + self._conv(second, ones) * s.view(1, -1, 1, 1)
+        else:
+            mean = self._conv(mu, M, self.bias)
+            var = torch.addcmul(self._conv(v, M * M), self._patchsum(second), s.view(1, -1, 1, 1))
         bv = self._bias_var()
         if bv is not None:
             var = var + bv.view(1, -1, 1, 1)

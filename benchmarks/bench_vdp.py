@@ -1,0 +1,229 @@
+"""Benchmark the thesis-code actor, VDP vs deterministic, on CPU with 2 threads.
+
+    python benchmarks/bench_vdp.py [--quick] [--variants conv=grouped,elu=autograd] [--mc-table]
+
+Figures (milliseconds, medians over repeats):
+
+* ``fwd_b{1,16}``: forward in eval mode under ``torch.no_grad`` (action selection);
+* ``fwdbwd_b{1,16}``: forward + backward (train mode at batch 16, eval mode at batch 1,
+  where batch-norm cannot use batch statistics of 1x1 maps) of the actor loss: VDP
+  0.5 * (NLL(onehot(a), mu, Sigma) + 1e-3 KL) (thesis code); DET cross-entropy.
+
+``--variants`` also times the VDP actor with other implementations (see
+:func:`apply_variant`); ``--mc-table`` prints the Monte Carlo error table of docs/vdp.md.
+The last line printed is one JSON object with all figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+
+import torch
+import torch.nn.functional as F
+
+from activeslam.vdp import (
+    VDPELU,
+    Gaussian,
+    VDPConv2d,
+    VDPExactReLU,
+    VDPMaxPool2d,
+    VDPReLU,
+    VDPSigmoid,
+    VDPSoftmax,
+    VDPTanh,
+    gaussian_nll,
+    kl_divergence,
+    thesis_code_actor,
+)
+
+
+def _medians_ms(steps: dict, repeats: int, inner: int) -> dict:
+    """Median ms per call of each step, timed round-robin so load changes hit all alike."""
+    for fn in steps.values():
+        for _ in range(max(3, inner)):
+            fn()
+    times: dict = {k: [] for k in steps}
+    for _ in range(repeats):
+        for k, fn in steps.items():
+            t0 = time.perf_counter()
+            for _ in range(inner):
+                fn()
+            times[k].append((time.perf_counter() - t0) / inner * 1e3)
+    return {k: statistics.median(v) for k, v in times.items()}
+
+
+def make_step(net, vdp: bool, batch: int, backward: bool):
+    """One forward (eval, no_grad) or forward + backward of the actor loss."""
+    gen = torch.Generator().manual_seed(0)
+    x = torch.rand(batch, 1, 32, 32, generator=gen) * 5.0
+    a = torch.randint(0, 3, (batch,), generator=gen)
+    target = F.one_hot(a, 3).to(x.dtype)
+    # batch 1 cannot train batch-norm on the 1x1 maps after conv 10: eval mode there
+    # (the FGSM gradient of one frame); batch 16 in train mode (an A2C update)
+    train = backward and batch > 1
+
+    def step():
+        net.train(train)
+        if not backward:
+            with torch.no_grad():
+                net(x)
+            return
+        net.zero_grad(set_to_none=True)
+        out = net(x)
+        if vdp:
+            loss = 0.5 * (gaussian_nll(out, target) + 1e-3 * kl_divergence(net))
+        else:
+            loss = F.nll_loss(torch.log(out.mean + 1e-8), a)
+        loss.backward()
+
+    return step
+
+
+def apply_variant(net, variant: str) -> None:
+    """Switch an implementation detail: conv=grouped|naive|separate, elu=autograd."""
+    what, _, how = variant.partition("=")
+    for m in net.modules():
+        if what == "conv" and isinstance(m, VDPConv2d):
+            m._impl = how
+        elif what == "elu" and isinstance(m, VDPELU):
+            m.fast_path = how != "autograd"
+
+
+def run_benchmarks(quick: bool, variants: list[str]) -> dict:
+    repeats, inner = (7, 5) if quick else (21, 10)
+    torch.manual_seed(0)
+    res: dict = {"threads": torch.get_num_threads(), "torch": torch.__version__}
+    nets = {"vdp": thesis_code_actor(), "det": thesis_code_actor(deterministic=True)}
+    for variant in variants:
+        nets[f"vdp[{variant}]"] = thesis_code_actor()
+        apply_variant(nets[f"vdp[{variant}]"], variant)
+    for batch in (1, 16):
+        for backward in (False, True):
+            key = f"{'fwdbwd' if backward else 'fwd'}_b{batch}"
+            steps = {
+                f"{name}_{key}_ms": make_step(net, name != "det", batch, backward)
+                for name, net in nets.items()
+            }
+            res.update({k: round(v, 3) for k, v in _medians_ms(steps, repeats, inner).items()})
+            res[f"ratio_{key}"] = round(res[f"vdp_{key}_ms"] / res[f"det_{key}_ms"], 2)
+    return res
+
+
+# -- Monte Carlo error table (docs/vdp.md) ------------------------------------------------
+def _mc_elementwise(layer, fn, var: float, n: int, gen: torch.Generator) -> tuple[float, float]:
+    """Max over a mean grid of |mean error| / sd_mc and |var error| / var_mc."""
+    mu = torch.linspace(-2.0, 2.0, 21, dtype=torch.float64)
+    v = torch.full_like(mu, var)
+    out = layer(Gaussian(mu, var=v))
+    x = mu + v.sqrt() * torch.randn(n, mu.numel(), generator=gen, dtype=torch.float64)
+    y = fn(x)
+    m_mc, v_mc = y.mean(0), y.var(0)
+    sd = v_mc.sqrt().clamp_min(1e-300)
+    em = ((out.mean - m_mc).abs() / sd).max().item()
+    ev = ((out.var - v_mc).abs() / v_mc.clamp_min(1e-300)).median().item()
+    return em, ev
+
+
+def _mc_softmax(var: float, n: int, gen: torch.Generator) -> tuple[float, float]:
+    mu = torch.randn(64, 3, generator=gen, dtype=torch.float64)
+    a = torch.randn(64, 3, 3, generator=gen, dtype=torch.float64)
+    cov = var * (a @ a.transpose(-1, -2) / 3 + 0.1 * torch.eye(3, dtype=torch.float64))
+    out = VDPSoftmax()(Gaussian(mu, cov=cov))
+    x = (
+        mu
+        + (torch.linalg.cholesky(cov) @ torch.randn(n, 64, 3, 1, generator=gen, dtype=mu.dtype))[
+            ..., 0
+        ]
+    )
+    p = torch.softmax(x, -1)
+    m_mc = p.mean(0)
+    d = p - m_mc
+    c_mc = torch.einsum("nbi,nbj->bij", d, d) / (n - 1)
+    em = (out.mean - m_mc).abs().amax(-1) / c_mc.diagonal(dim1=-2, dim2=-1).amax(-1).sqrt()
+    ec = (out.cov - c_mc).flatten(1).norm(dim=-1) / c_mc.flatten(1).norm(dim=-1)
+    return em.median().item(), ec.median().item()
+
+
+def _mc_maxpool(var: float, n: int, gen: torch.Generator) -> tuple[float, float]:
+    mu = torch.randn(16, 1, 2, 2, generator=gen, dtype=torch.float64)
+    v = torch.full_like(mu, var)
+    out = VDPMaxPool2d(2)(Gaussian(mu, var=v))
+    x = mu + v.sqrt() * torch.randn(n, *mu.shape, generator=gen, dtype=mu.dtype)
+    y = x.flatten(2).amax(-1)  # (n, 16, 1)
+    m_mc, v_mc = y.mean(0), y.var(0)
+    om, ov = out.mean.reshape(16, 1), out.var.reshape(16, 1)
+    em = ((om - m_mc).abs() / v_mc.sqrt()).median().item()
+    ev = ((ov - v_mc).abs() / v_mc).median().item()
+    return em, ev
+
+
+def mc_table(n: int = 200_000) -> str:
+    gen = torch.Generator().manual_seed(0)
+    variances = (1e-4, 1e-2, 0.1, 0.5, 1.0, 4.0)
+    rows = [
+        ("ReLU, Taylor (eq 3.5)", VDPReLU(), torch.relu),
+        ("ReLU, exact moments", VDPExactReLU(), torch.relu),
+        ("ELU, Taylor", VDPELU(), F.elu),
+        ("tanh, Taylor", VDPTanh(), torch.tanh),
+        ("sigmoid, Taylor", VDPSigmoid(), torch.sigmoid),
+    ]
+    head = "| layer | metric | " + " | ".join(f"v={v:g}" for v in variances) + " |"
+    lines = [head, "|" + "---|" * (len(variances) + 2)]
+    for name, layer, fn in rows:
+        errs = [_mc_elementwise(layer, fn, v, n, gen) for v in variances]
+        lines.append(
+            f"| {name} | max mean err / sd | " + " | ".join(f"{e[0]:.3f}" for e in errs) + " |"
+        )
+        lines.append(
+            f"| {name} | median rel var err | " + " | ".join(f"{e[1]:.3f}" for e in errs) + " |"
+        )
+    errs = [_mc_softmax(v, n // 4, gen) for v in variances]
+    lines.append(
+        "| softmax (3), Taylor | median max mean err / sd | "
+        + " | ".join(f"{e[0]:.3f}" for e in errs)
+        + " |"
+    )
+    lines.append(
+        "| softmax (3), Taylor | median rel Frobenius cov err | "
+        + " | ".join(f"{e[1]:.3f}" for e in errs)
+        + " |"
+    )
+    errs = [_mc_maxpool(v, n // 4, gen) for v in variances]
+    lines.append(
+        "| max-pool 2x2, argmax | median mean err / sd | "
+        + " | ".join(f"{e[0]:.3f}" for e in errs)
+        + " |"
+    )
+    lines.append(
+        "| max-pool 2x2, argmax | median rel var err | "
+        + " | ".join(f"{e[1]:.3f}" for e in errs)
+        + " |"
+    )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="few repeats (smoke run)")
+    parser.add_argument("--threads", type=int, default=2, help="torch.set_num_threads")
+    parser.add_argument(
+        "--variants",
+        default="",
+        help="comma-separated implementation variants to time too, e.g. conv=grouped,elu=autograd",
+    )
+    parser.add_argument("--mc-table", action="store_true", help="print the MC error table")
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    if args.mc_table:
+        print(mc_table(50_000 if args.quick else 200_000))
+    variants = [s for s in args.variants.split(",") if s]
+    res = run_benchmarks(args.quick, variants)
+    res["quick"] = args.quick
+    print(json.dumps(res))
+
+
+if __name__ == "__main__":
+    main()
