@@ -56,19 +56,17 @@ def test_make_and_make_vec():
 
 def test_make_with_module_prefix_needs_no_import():
     """gymnasium.make("activeslam:ActiveSLAM-v0") in a fresh interpreter."""
-    init = Path(activeslam.__file__).read_text()
-    code = (
-        "import gymnasium, sys\n"
-        "env = gymnasium.make('activeslam:ActiveSLAM-v0', max_episode_steps=5)\n"
-        "env.reset(seed=0); env.step(0)\n"
-        "import activeslam.envs  # already imported by make\n"
-    )
-    ok = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    if ok.returncode and "activeslam.envs" not in init:
-        pytest.skip("pending: activeslam/__init__.py must import activeslam.envs.registration")
-    assert ok.returncode == 0, ok.stderr[-2000:]
     code = "import gymnasium; gymnasium.make('activeslam.envs:ActiveSLAM-v0').reset(seed=0)"
     ok = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert ok.returncode == 0, ok.stderr[-2000:]
+    code = (
+        "import gymnasium\n"
+        "env = gymnasium.make('activeslam:ActiveSLAM-v0', max_episode_steps=5)\n"
+        "env.reset(seed=0); env.step(0)\n"
+    )
+    ok = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    if ok.returncode and "activeslam.envs" not in Path(activeslam.__file__).read_text():
+        pytest.skip("pending: activeslam/__init__.py must import activeslam.envs.registration")
     assert ok.returncode == 0, ok.stderr[-2000:]
 
 
@@ -194,4 +192,5 @@ def test_spawn_modes():
     spawns = [tuple(env.reset(seed=0 if k == 0 else None)[1]["pose"]) for k in range(4)]
     w = env.world.spawns
     assert spawns == [w[0], w[1], w[2], w[0]]
+    assert tuple(env.reset(seed=0)[1]["pose"]) == w[0]  # a seed restarts the cycle
     assert np.array_equal(ActiveSLAMEnv().reset(seed=0)[1]["pose"], w[0])

@@ -160,14 +160,20 @@ class Engine:
         index: Sequence[int],
         rngs: Sequence[np.random.Generator],
         poses: np.ndarray | None = None,
+        reseeded: bool = False,
     ) -> EngineStep:
         """Start new episodes for robots ``index``, drawing from their ``rngs``.
+
+        ``reseeded``: the rngs were just seeded, so the episode count (which
+        ``spawn="cycle"`` follows) restarts too and the seed fixes everything.
 
         Other robots are untouched: their simulator noise generators are restored
         after the (all-robot) sensor pass of ``BatchSimulator.reset``. Rows of
         robots outside ``index`` in the returned step are meaningless.
         """
         index = [int(i) for i in index]
+        if reseeded:
+            self.episodes[index] = 0
         start = np.empty((len(index), 3))
         for k, (i, rng) in enumerate(zip(index, rngs, strict=True)):
             pose = self._spawn_pose(i, rng) if poses is None else np.asarray(poses[k], float)

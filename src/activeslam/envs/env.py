@@ -156,7 +156,7 @@ class ActiveSLAMEnv(gym.Env):
         poses = None
         if options and "pose" in options:
             poses = np.asarray(options["pose"], dtype=np.float64).reshape(1, 3)
-        out = self._engine.reset([0], [self.np_random], poses)
+        out = self._engine.reset([0], [self.np_random], poses, reseeded=seed is not None)
         return self._observation(out), self._info(out)
 
     def step(self, action):

@@ -135,7 +135,9 @@ class ActiveSLAMVectorEnv(VectorEnv):
         poses = options.get("poses")
         if poses is not None:
             poses = np.asarray(poses, dtype=np.float64).reshape(n, 3)[index]
-        out = self._engine.reset(index, [self._rngs[i] for i in index], poses)
+        out = self._engine.reset(
+            index, [self._rngs[i] for i in index], poses, reseeded=seed is not None
+        )
         self._autoreset[index] = False
         return self._observations(out), self._infos(out)
 
