@@ -1,0 +1,157 @@
+"""Log-odds occupancy grid from LiDAR scans (Probabilistic Robotics, table 9.1).
+
+Each beam traces the cells from the sensor to its end point (Amanatides & Woo
+voxel traversal, in numba: no Python loop per ray). Cells passed through get
+``l_free`` added, the end cell of a return gets ``l_occ``; a beam without a
+return (``inf``: nothing within ``range_max``) clears up to ``range_max``.
+Log-odds are clamped to ``[l_min, l_max]`` so the map can change its mind.
+
+The grid is axis-aligned: ``logodds[iy, ix]`` is the cell ``ix`` columns right
+and ``iy`` rows up from ``origin`` (row 0 at the bottom, as
+:class:`activeslam.world.OccupancyMap`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from activeslam.world.ros_map import OccupancyMap
+
+__all__ = ["LogOddsGrid"]
+
+
+@nb.njit(cache=True)
+def _integrate(grid, ox, oy, res, poses, scans, angles, range_max, l_free, l_occ, l_min, l_max):
+    rows, cols = grid.shape
+    for k in range(poses.shape[0]):
+        px, py, pt = poses[k, 0], poses[k, 1], poses[k, 2]
+        sx = (px - ox) / res
+        sy = (py - oy) / res
+        for b in range(angles.shape[0]):
+            r = scans[k, b]
+            hit = np.isfinite(r)
+            if not hit:
+                r = range_max
+            a = pt + angles[b]
+            dx = math.cos(a)
+            dy = math.sin(a)
+            ex = sx + r * dx / res
+            ey = sy + r * dy / res
+            ix = int(math.floor(sx))
+            iy = int(math.floor(sy))
+            jx = int(math.floor(ex))
+            jy = int(math.floor(ey))
+            stx = 1 if dx > 0 else -1
+            sty = 1 if dy > 0 else -1
+            tdx = abs(1.0 / dx) if dx != 0 else 1e30
+            tdy = abs(1.0 / dy) if dy != 0 else 1e30
+            tmx = ((ix + 1 - sx) if dx > 0 else (sx - ix)) * tdx if dx != 0 else 1e30
+            tmy = ((iy + 1 - sy) if dy > 0 else (sy - iy)) * tdy if dy != 0 else 1e30
+            n_steps = abs(jx - ix) + abs(jy - iy)
+            for _ in range(n_steps):
+                if 0 <= ix < cols and 0 <= iy < rows:
+                    v = grid[iy, ix] + l_free
+                    grid[iy, ix] = v if v > l_min else l_min
+                if tmx < tmy:
+                    tmx += tdx
+                    ix += stx
+                else:
+                    tmy += tdy
+                    iy += sty
+            if 0 <= jx < cols and 0 <= jy < rows:
+                if hit:
+                    v = grid[jy, jx] + l_occ
+                    grid[jy, jx] = v if v < l_max else l_max
+                else:
+                    v = grid[jy, jx] + l_free
+                    grid[jy, jx] = v if v > l_min else l_min
+
+
+class LogOddsGrid:
+    """An axis-aligned log-odds occupancy grid.
+
+    Args:
+        bounds: (xmin, ymin, xmax, ymax) in metres.
+        resolution: cell size [m].
+        l_free, l_occ: log-odds added for a traversed / an end cell.
+        l_min, l_max: clamping bounds.
+        free_below, occupied_above: classification thresholds of :meth:`classes`.
+    """
+
+    def __init__(
+        self,
+        bounds: tuple[float, float, float, float],
+        resolution: float = 0.05,
+        *,
+        l_free: float = -0.4,
+        l_occ: float = 0.85,
+        l_min: float = -4.0,
+        l_max: float = 4.0,
+        free_below: float = -0.3,
+        occupied_above: float = 0.5,
+    ):
+        xmin, ymin, xmax, ymax = (float(v) for v in bounds)
+        if not (xmax > xmin and ymax > ymin and resolution > 0):
+            raise ValueError(f"invalid map bounds {bounds} or resolution {resolution}")
+        self.resolution = float(resolution)
+        self.origin = (xmin, ymin, 0.0)
+        cols = int(math.ceil((xmax - xmin) / resolution))
+        rows = int(math.ceil((ymax - ymin) / resolution))
+        self.logodds = np.zeros((rows, cols), dtype=np.float64)
+        self.params = (l_free, l_occ, l_min, l_max)
+        self.free_below = free_below
+        self.occupied_above = occupied_above
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.logodds.shape  # type: ignore[return-value]
+
+    def clear(self) -> None:
+        self.logodds.fill(0.0)
+
+    def integrate(
+        self, poses: np.ndarray, scans: np.ndarray, angles: np.ndarray, range_max: float
+    ) -> None:
+        """Add scans (K, B) taken at poses (K, 3) (x, y, theta in the map's frame)."""
+        poses = np.ascontiguousarray(np.atleast_2d(poses), dtype=np.float64)
+        scans = np.ascontiguousarray(np.atleast_2d(scans), dtype=np.float64)
+        # A return at or beyond range_max is treated as "no return"; keep ends inside.
+        scans = np.where(scans < range_max, scans, np.inf)
+        l_free, l_occ, l_min, l_max = self.params
+        _integrate(
+            self.logodds,
+            self.origin[0],
+            self.origin[1],
+            self.resolution,
+            poses,
+            scans,
+            np.ascontiguousarray(angles, dtype=np.float64),
+            float(range_max) - 1e-6,
+            l_free,
+            l_occ,
+            l_min,
+            l_max,
+        )
+
+    def classes(self) -> np.ndarray:
+        """int8 classes like ``nav_msgs/OccupancyGrid``: -1 unknown, 0 free, 100 occupied."""
+        out = np.full(self.shape, -1, dtype=np.int8)
+        out[self.logodds < self.free_below] = 0
+        out[self.logodds > self.occupied_above] = 100
+        return out
+
+    def probabilities(self) -> np.ndarray:
+        """Occupancy probabilities ``1 - 1/(1 + exp(l))``."""
+        return 1.0 - 1.0 / (1.0 + np.exp(self.logodds))
+
+    def to_occupancy_map(self) -> OccupancyMap:
+        """The trinary map (-1/0/100) as an :class:`OccupancyMap` for :func:`write_map`."""
+        return OccupancyMap(self.classes(), self.resolution, self.origin)
+
+    def world_to_cell(self, x, y):
+        ix = np.floor((np.asarray(x) - self.origin[0]) / self.resolution).astype(np.int64)
+        iy = np.floor((np.asarray(y) - self.origin[1]) / self.resolution).astype(np.int64)
+        return ix, iy
