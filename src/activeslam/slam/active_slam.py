@@ -219,12 +219,21 @@ class ActiveSlam:
         self._graph_unc = 1.0
         self._add_anchor(pose, scan, prior_sigma)
 
-    def relocate(self, pose: np.ndarray, scan: np.ndarray | None = None, prior_sigma=(1e-3,) * 3):
+    def relocate(
+        self,
+        pose: np.ndarray,
+        scan: np.ndarray | None = None,
+        prior_sigma=(1e-3,) * 3,
+        count_step: bool = False,
+    ) -> None:
         """The robot was placed at the known ``pose`` (a collision reset to the spawn).
 
         A new keyframe anchored by a prior, without an odometry link to the
         previous one: the same graph and map go on (a new trajectory segment).
+        ``count_step``: the relocation replaces this env step's :meth:`update`.
         """
+        if count_step:
+            self._step += 1
         pose = tuple(float(v) for v in np.asarray(pose, dtype=np.float64).reshape(3))
         self._add_anchor(pose, scan, prior_sigma)
 
