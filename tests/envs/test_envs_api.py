@@ -138,14 +138,16 @@ def test_nonfinite_sensor_values_are_replaced_and_counted():
         st.depth[0, 0, 1, 0] = np.inf
         st.depth[0, 0, 2, 0] = -np.inf
         st.lidar[0, :3] = np.nan
+        st.lidar[0, 3] = -np.inf
+        st.lidar[0, 4] = np.inf  # a valid "no return": not counted
         return st
 
     sim.step = broken_step
     obs, _, _, _, info = env.step(0)
-    assert info["n_nonfinite"] == 5 + 2 + 3
+    assert info["n_nonfinite"] == 5 + 2 + 3 + 1
     assert np.all(obs["depth"][0, 0, :5] == 0) and obs["depth"][0, 1, 0] == 0
     assert obs["depth"][0, 2, 0] == 0 and np.all(np.isfinite(obs["depth"]))
-    assert np.all(obs["lidar"][:3] == 3.5)  # NaN -> no return -> range_max
+    assert np.all(obs["lidar"][:5] == 3.5)  # NaN, -inf -> no return -> range_max
     sim.step = clean_step
     _, _, _, _, info = env.step(0)
     assert info["n_nonfinite"] == 0

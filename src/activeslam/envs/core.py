@@ -293,8 +293,9 @@ class Engine:
             if bad.any():
                 depth = np.where(bad, np.float32(0.0), depth)
                 counts += bad.reshape(n, -1).sum(axis=1)
-        bad = np.isnan(lidar) | (lidar == -np.inf)
-        if bad.any():
+        total = float(lidar.sum())  # NaN or -inf iff a NaN or -inf is present (or +-inf)
+        if math.isnan(total) or total == -math.inf:
+            bad = np.isnan(lidar) | (lidar == -np.inf)
             lidar = np.where(bad, np.float32(np.inf), lidar)
             counts += bad.sum(axis=1)
         return depth, lidar, counts
