@@ -293,7 +293,8 @@ class Engine:
             if bad.any():
                 depth = np.where(bad, np.float32(0.0), depth)
                 counts += bad.reshape(n, -1).sum(axis=1)
-        total = float(lidar.sum())  # NaN or -inf iff a NaN or -inf is present (or +-inf)
+        with np.errstate(invalid="ignore"):  # inf + -inf
+            total = float(lidar.sum())  # NaN or -inf iff a NaN or -inf is present
         if math.isnan(total) or total == -math.inf:
             bad = np.isnan(lidar) | (lidar == -np.inf)
             lidar = np.where(bad, np.float32(np.inf), lidar)
