@@ -38,6 +38,32 @@ def _explore(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from activeslam.agents import preset, train
+    from activeslam.config import load_yaml, replace_from_dict, to_dict
+
+    cfg = preset(args.preset)
+    if args.config:
+        from activeslam.agents.config import TrainConfig
+
+        cfg = replace_from_dict(
+            cfg, to_dict(load_yaml(TrainConfig, args.config)), where=args.config
+        )
+    overrides = {"agent": args.agent, "world": args.world, "steps": args.steps, "seed": args.seed}
+    cfg = replace(cfg, **{k: v for k, v in overrides.items() if v is not None})
+    if args.no_progress:
+        cfg = replace(cfg, progress=False)
+    metrics = train(cfg, Path(args.out), resume=args.resume)
+    final = metrics.get("final_epoch", {})
+    print(
+        f"trained {cfg.agent} for {metrics['steps']} steps; last epoch return "
+        f"{final.get('epoch/return_mean', float('nan')):.1f}; wrote {Path(args.out) / 'metrics.json'}"
+    )
+    return 0
+
+
 def _demo(args: argparse.Namespace) -> int:
     from activeslam.report.demo import run_demo
 
@@ -74,6 +100,18 @@ def build_parser() -> argparse.ArgumentParser:
     explore.add_argument("--seed", type=int, default=0)
     explore.add_argument("--out", required=True, help="output directory")
     explore.set_defaults(func=_explore)
+
+    train = sub.add_parser("train", help="train the Bayesian or deterministic A2C agent")
+    train.add_argument("--agent", choices=["bayes", "det"], default=None, help="default: bayes")
+    train.add_argument("--world", default=None, metavar="WORLD", help=WORLD_HELP)
+    train.add_argument("--steps", type=int, default=None, help="env steps (default 300000)")
+    train.add_argument("--seed", type=int, default=None)
+    train.add_argument("--out", required=True, help="run directory")
+    train.add_argument("--config", help="YAML file of TrainConfig fields (flags override it)")
+    train.add_argument("--preset", choices=["thesis", "thesis-text"], default="thesis")
+    train.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint")
+    train.add_argument("--no-progress", action="store_true", help="no progress bar")
+    train.set_defaults(func=_train)
 
     demo = sub.add_parser("demo", help="the README's main job: a short end-to-end run and report")
     demo.add_argument("--out", default="runs/demo", help="output directory (default runs/demo)")

@@ -1,1 +1,24 @@
-"""activeslam.agents"""
+"""The thesis's agents: Bayesian (VDP) and deterministic A2C, trainer, checkpoints.
+
+See :class:`A2CTrainer` and ``docs/agents.md``.
+"""
+
+from activeslam.agents.checkpoint import load_checkpoint, save_checkpoint
+from activeslam.agents.config import A2CConfig, NetworkConfig, TrainConfig, preset
+from activeslam.agents.policy import ActionChoice, Actor
+from activeslam.agents.trainer import A2CTrainer, epoch_seed, load_actor, train
+
+__all__ = [
+    "A2CConfig",
+    "A2CTrainer",
+    "ActionChoice",
+    "Actor",
+    "NetworkConfig",
+    "TrainConfig",
+    "epoch_seed",
+    "load_actor",
+    "load_checkpoint",
+    "preset",
+    "save_checkpoint",
+    "train",
+]

@@ -1,0 +1,151 @@
+"""Typed configuration of the agents and their trainer.
+
+The default preset is ``thesis``: the thesis's *public code* choices (DESIGN.md
+table), which produced its published numbers. ``thesis-text`` switches to the
+choices written in the thesis text where they differ (actor layout, objective).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+from activeslam.errors import ConfigError
+
+__all__ = ["NetworkConfig", "A2CConfig", "TrainConfig", "preset"]
+
+AGENTS = ("bayes", "det")
+
+
+@dataclass(frozen=True)
+class NetworkConfig:
+    """Actor and critic networks."""
+
+    actor: str = "thesis-code"
+    """Actor layout: ``thesis-code`` (10 VDP convs, the public code) or ``thesis-text``."""
+    critic: str = "det"
+    """Critic: ``det`` (the public code's deterministic CNN) or ``vdp`` (Bayesian, its mean is V)."""
+    dropout: float = 0.2
+    """Dropout rate in actor and critic (thesis code)."""
+    rho_init: float = -6.9
+    """Initial rho of the weight posteriors, sigma^2 = softplus(rho) (thesis code)."""
+    prior_var: float = 1.0
+    """Variance of the N(0, prior_var I) weight prior for the KL term."""
+
+    def __post_init__(self) -> None:
+        if self.actor not in ("thesis-code", "thesis-text"):
+            raise ConfigError(f"network.actor: {self.actor!r} is not thesis-code or thesis-text")
+        if self.critic not in ("det", "vdp"):
+            raise ConfigError(f"network.critic: {self.critic!r} is not det or vdp")
+
+
+@dataclass(frozen=True)
+class A2CConfig:
+    """Advantage actor-critic hyperparameters (thesis public code unless said)."""
+
+    n_envs: int = 16
+    """Robots stepped in parallel (the thesis had one; batching raises throughput: one
+    actor forward serves all robots). Each update sees ``n_envs * n_steps`` samples."""
+    n_steps: int = 16
+    """Rollout length per robot: the thesis's batch of 16, n-step returns."""
+    gamma: float = 0.99
+    """Discount factor."""
+    objective: str = "code"
+    """Bayes actor objective: ``code`` (0.5 (NLL + kl_weight KL) + mean(A CE)) or
+    ``thesis`` (eq 3.3: -mean(A log N(onehot(a); mu, Sigma)) + kl_weight KL)."""
+    kl_weight: float = 1e-3
+    """Weight of the KL term (thesis code)."""
+    nll_eps: float = 1e-3
+    """Jitter eps I added to Sigma in the Gaussian NLL."""
+    entropy_coef: float = 0.01
+    """Entropy bonus on the action probabilities (beyond the thesis)."""
+    value_coef: float = 0.5
+    """Critic loss weight: value_coef * MSE (thesis: 0.5 MSE)."""
+    max_grad_norm: float = 0.5
+    """Gradient clipping of actor and critic (L2 norm)."""
+    normalize_advantages: bool = False
+    """Standardise advantages per update (beyond the thesis)."""
+    optimizer: str = "thesis"
+    """``thesis``: actor SGD with polynomial decay ``actor_lr -> actor_lr_end``, critic Adam
+    ``critic_lr``; ``adam``: Adam for both (``adam_lr`` actor, ``critic_lr`` critic)."""
+    actor_lr: float = 2e-4
+    """Initial actor learning rate (thesis SGD)."""
+    actor_lr_end: float = 1e-4
+    """Final actor learning rate of the polynomial (linear) decay."""
+    adam_lr: float = 3e-4
+    """Actor learning rate with ``optimizer: adam``."""
+    critic_lr: float = 1e-3
+    """Critic Adam learning rate (thesis code)."""
+    variance_threshold: float = 0.3
+    """tau of the uncertainty-aware override (thesis code), used by ``act(mode="override")``."""
+
+    def __post_init__(self) -> None:
+        if self.objective not in ("code", "thesis"):
+            raise ConfigError(f"a2c.objective: {self.objective!r} is not code or thesis")
+        if self.optimizer not in ("thesis", "adam"):
+            raise ConfigError(f"a2c.optimizer: {self.optimizer!r} is not thesis or adam")
+        if self.n_envs < 1 or self.n_steps < 1:
+            raise ConfigError("a2c.n_envs and a2c.n_steps must be >= 1")
+        if not 0.0 <= self.gamma <= 1.0:
+            raise ConfigError(f"a2c.gamma must lie in [0, 1], got {self.gamma}")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """A whole training run: agent, world, budget, networks, algorithm, logging."""
+
+    agent: str = "bayes"
+    """``bayes`` (VDP actor) or ``det`` (deterministic twin)."""
+    world: str = "circuit2"
+    """WORLD (built-in name, map file or procedural:SEED)."""
+    steps: int = 300_000
+    """Total env steps over all robots (thesis: 200 epochs x 1500 steps = 300k)."""
+    seed: int = 0
+    """Seed of everything (envs, weights, action sampling)."""
+    epoch_steps: int = 1500
+    """Steps per robot in a thesis epoch; every epoch starts with a reset of all robots."""
+    checkpoint_every_epochs: int = 1
+    """Write a checkpoint every this many epochs (and at the end)."""
+    threads: int = 2
+    """torch CPU threads."""
+    tensorboard: bool = True
+    """Also log to TensorBoard when the ``tensorboard`` package is installed."""
+    progress: bool = True
+    """Show a progress bar."""
+    env: dict = field(default_factory=dict)
+    """Keyword arguments for the environment (see ``activeslam.envs.EnvConfig``)."""
+    network: NetworkConfig = field(default_factory=NetworkConfig)
+    """Networks."""
+    a2c: A2CConfig = field(default_factory=A2CConfig)
+    """Algorithm."""
+
+    def __post_init__(self) -> None:
+        if self.agent not in AGENTS:
+            raise ConfigError(f"agent: {self.agent!r} is not one of {list(AGENTS)}")
+        if self.steps < 1 or self.epoch_steps < 1:
+            raise ConfigError("steps and epoch_steps must be >= 1")
+
+    @property
+    def steps_per_epoch(self) -> int:
+        """Env steps of one epoch over all robots."""
+        return self.epoch_steps * self.a2c.n_envs
+
+    @property
+    def n_epochs(self) -> int:
+        """Epochs needed to reach ``steps`` (the last may be cut short)."""
+        return -(-self.steps // self.steps_per_epoch)
+
+
+def preset(name: str, **overrides) -> TrainConfig:
+    """A named preset: ``thesis`` (public code, the default) or ``thesis-text``."""
+    base = TrainConfig()
+    if name == "thesis":
+        cfg = base
+    elif name == "thesis-text":
+        cfg = replace(
+            base,
+            network=replace(base.network, actor="thesis-text", critic="vdp"),
+            a2c=replace(base.a2c, objective="thesis"),
+        )
+    else:
+        raise ConfigError(f"unknown preset {name!r}; valid: thesis, thesis-text")
+    return replace(cfg, **overrides)

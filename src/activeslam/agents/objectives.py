@@ -1,0 +1,87 @@
+"""Actor objectives of the Bayesian and deterministic A2C (losses to minimise).
+
+With ``mu, Sigma`` the actor's predictive mean and covariance of the action
+probabilities, ``a_t`` the taken action, ``A_t`` the advantage (no gradient) and
+``KL`` the weight posteriors' KL to the prior (sum over layers):
+
+- ``code`` (thesis public code, default): ``0.5 (NLL(onehot(a); mu, Sigma) + w KL)
+  + mean_t(A_t CE(a_t, mu_t))``, ``NLL`` averaged over the batch;
+- ``thesis`` (thesis text, eq 3.3): ``-mean_t(A_t log N(onehot(a_t); mu_t, Sigma_t))
+  + w KL``: the advantage-weighted ELBO;
+- deterministic actor: ``mean_t(A_t CE(a_t, mu_t))``.
+
+All three subtract ``entropy_coef * H(mu)`` (an entropy bonus, beyond the thesis).
+Masked (autoreset) steps are excluded from every mean.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch.nn.functional as F
+from torch import Tensor
+
+from activeslam.agents.policy import Actor
+from activeslam.vdp import Gaussian, gaussian_nll
+
+__all__ = ["ActorLoss", "actor_loss", "value_loss"]
+
+
+@dataclass
+class ActorLoss:
+    """The loss and its terms (floats for logging)."""
+
+    loss: Tensor
+    policy: float
+    nll: float
+    kl: float
+    entropy: float
+
+
+def _masked_mean(x: Tensor, mask: Tensor) -> Tensor:
+    return (x * mask).sum() / mask.sum().clamp_min(1.0)
+
+
+def actor_loss(
+    actor: Actor,
+    pred: Gaussian,
+    actions: Tensor,
+    advantages: Tensor,
+    mask: Tensor,
+    *,
+    objective: str = "code",
+    kl_weight: float = 1e-3,
+    entropy_coef: float = 0.0,
+    nll_eps: float = 1e-3,
+) -> ActorLoss:
+    """The actor loss for one batch (see module docstring)."""
+    log_p = actor.log_probs(pred)
+    ce = F.nll_loss(log_p, actions, reduction="none")
+    entropy = -(pred.mean * log_p).sum(-1)
+    ent = _masked_mean(entropy, mask)
+    adv = advantages.detach()
+    nll_value = kl_value = 0.0
+    if actor.bayesian:
+        target = F.one_hot(actions, actor.n_actions).to(pred.mean.dtype)
+        nll = gaussian_nll(pred, target, eps=nll_eps, reduction="none")
+        kl = actor.kl()
+        if objective == "code":
+            policy = _masked_mean(adv * ce, mask)
+            loss = 0.5 * (_masked_mean(nll, mask) + kl_weight * kl) + policy
+        elif objective == "thesis":
+            policy = _masked_mean(adv * nll, mask)  # -A log N = A * NLL
+            loss = policy + kl_weight * kl
+        else:
+            raise ValueError(f"objective must be code or thesis, got {objective!r}")
+        nll_value = float(_masked_mean(nll, mask).detach())
+        kl_value = float(kl.detach())
+    else:
+        policy = _masked_mean(adv * ce, mask)
+        loss = policy
+    loss = loss - entropy_coef * ent
+    return ActorLoss(loss, float(policy.detach()), nll_value, kl_value, float(ent.detach()))
+
+
+def value_loss(values: Tensor, returns: Tensor, mask: Tensor) -> Tensor:
+    """Mean squared error of the critic on unmasked steps."""
+    return _masked_mean((values - returns) ** 2, mask)

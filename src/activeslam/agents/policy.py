@@ -1,0 +1,141 @@
+"""The actor as a policy: probabilities, their covariance, and action choice.
+
+Action selection (thesis code):
+
+- ``sample``: draw from the categorical of the mean probabilities ``mu`` (training);
+- ``greedy``: ``argmax mu`` (evaluation);
+- ``override``: greedy, unless ``Sigma[a, a] > tau`` while the lowest-variance action
+  has variance ``< tau``: then take that action (the uncertainty-aware override).
+
+``variance`` of a choice is ``Sigma[a_hat, a_hat]`` of the chosen action (the
+thesis's "Variance" row); it is 0 for the deterministic actor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from activeslam.agents.config import NetworkConfig
+from activeslam.agents.networks import build_actor
+from activeslam.vdp import Gaussian, gaussian_nll, kl_divergence
+
+__all__ = ["Actor", "ActionChoice", "MODES"]
+
+MODES = ("sample", "greedy", "override")
+_PROB_FLOOR = 1e-8
+
+
+@dataclass
+class ActionChoice:
+    """Chosen actions and the predictive distribution they came from (batched)."""
+
+    actions: Tensor
+    """(B,) int64 chosen actions."""
+    probs: Tensor
+    """(B, A) mean action probabilities mu."""
+    cov: Tensor | None
+    """(B, A, A) covariance Sigma of the probabilities (None for the deterministic actor)."""
+    variance: Tensor
+    """(B,) Sigma[a, a] of the chosen action (0 for the deterministic actor)."""
+    overridden: Tensor
+    """(B,) bool: the uncertainty-aware override changed the action."""
+
+
+class Actor(nn.Module):
+    """Bayesian (VDP) or deterministic actor over the thesis's actions.
+
+    Args:
+        kind: ``bayes`` or ``det``.
+        network: network configuration.
+        n_actions: number of discrete actions (3 in the thesis).
+    """
+
+    def __init__(self, kind: str, network: NetworkConfig | None = None, n_actions: int = 3):
+        super().__init__()
+        if kind not in ("bayes", "det"):
+            raise ValueError(f"kind must be bayes or det, got {kind!r}")
+        self.kind = kind
+        self.network_config = network or NetworkConfig()
+        self.n_actions = n_actions
+        self.net = build_actor(self.network_config, kind == "bayes", n_actions)
+
+    @property
+    def bayesian(self) -> bool:
+        return self.kind == "bayes"
+
+    def forward(self, obs: Tensor) -> Gaussian:
+        """(B, 1, 32, 32) depth in metres -> Gaussian(mean (B, A), cov (B, A, A) or None)."""
+        return self.net(obs)
+
+    def kl(self) -> Tensor:
+        """KL of the weight posteriors to the prior (sum; 0 for the deterministic actor)."""
+        return kl_divergence(self.net)
+
+    @staticmethod
+    def log_probs(pred: Gaussian) -> Tensor:
+        """log mu, floored so a probability of 0 stays finite."""
+        return torch.log(pred.mean.clamp_min(_PROB_FLOOR))
+
+    def choose(
+        self,
+        pred: Gaussian,
+        mode: str = "greedy",
+        generator: torch.Generator | None = None,
+        threshold: float = 0.3,
+    ) -> ActionChoice:
+        """Pick actions from a forward pass ``pred`` (see module docstring)."""
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        probs = pred.mean
+        if mode == "sample":
+            p = probs.detach().clamp_min(0.0)
+            actions = torch.multinomial(p / p.sum(-1, keepdim=True), 1, generator=generator)
+            actions = actions.squeeze(-1)
+        else:
+            actions = probs.detach().argmax(-1)
+        var_all = self.action_variances(pred)
+        overridden = torch.zeros_like(actions, dtype=torch.bool)
+        if mode == "override" and var_all is not None:
+            chosen_var = var_all.gather(-1, actions[:, None]).squeeze(-1)
+            low_var, low_idx = var_all.min(-1)
+            overridden = (chosen_var > threshold) & (low_var < threshold)
+            actions = torch.where(overridden, low_idx, actions)
+        if var_all is None:
+            variance = torch.zeros(actions.shape, dtype=probs.dtype, device=probs.device)
+        else:
+            variance = var_all.gather(-1, actions[:, None]).squeeze(-1)
+        return ActionChoice(actions, probs, pred.cov, variance.detach(), overridden)
+
+    @staticmethod
+    def action_variances(pred: Gaussian) -> Tensor | None:
+        """(B, A) diagonal of Sigma, or None for a deterministic prediction."""
+        if pred.cov is not None:
+            return pred.cov.diagonal(dim1=-2, dim2=-1)
+        if pred.var is not None:
+            return pred.var
+        return None
+
+    @torch.no_grad()
+    def act(
+        self,
+        obs: Tensor,
+        mode: str = "greedy",
+        generator: torch.Generator | None = None,
+        threshold: float = 0.3,
+    ) -> ActionChoice:
+        """Forward pass and action choice without gradients (evaluation, rollouts)."""
+        return self.choose(self(obs), mode, generator, threshold)
+
+    def attack_loss(self, pred: Gaussian, actions: Tensor, eps: float = 1e-3) -> Tensor:
+        """Per-sample loss of the actor's own predicted ``actions`` (for FGSM/PGD).
+
+        Bayes: the Gaussian NLL of onehot(a) under (mu, Sigma); det: cross-entropy.
+        """
+        if self.bayesian and pred.cov is not None:
+            target = F.one_hot(actions, self.n_actions).to(pred.mean.dtype)
+            return gaussian_nll(pred, target, eps=eps, reduction="none")
+        return F.nll_loss(self.log_probs(pred), actions, reduction="none")

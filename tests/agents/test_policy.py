@@ -1,0 +1,98 @@
+"""Action selection, objectives, checkpoints."""
+
+import pytest
+import torch
+import torch.nn.functional as F
+
+from activeslam.agents import Actor
+from activeslam.agents.checkpoint import load_checkpoint, load_state_checked, save_checkpoint
+from activeslam.agents.objectives import actor_loss
+from activeslam.errors import CheckpointError
+from activeslam.vdp import Gaussian
+
+
+def _pred(mu, var):
+    mu = torch.tensor(mu)
+    cov = torch.diag_embed(torch.tensor(var))
+    return Gaussian(mu, cov=cov)
+
+
+def test_uncertainty_override():
+    actor = Actor("bayes")
+    pred = _pred(
+        [[0.7, 0.2, 0.1], [0.7, 0.2, 0.1], [0.6, 0.3, 0.1]],
+        [[0.5, 0.1, 0.4], [0.2, 0.1, 0.4], [0.5, 0.4, 0.35]],
+    )
+    greedy = actor.choose(pred, "greedy")
+    assert greedy.actions.tolist() == [0, 0, 0]
+    over = actor.choose(pred, "override", threshold=0.3)
+    # row 0: Sigma[0,0] = 0.5 > 0.3 and the lowest variance (0.1, action 1) < 0.3 -> action 1
+    # row 1: 0.2 <= 0.3 -> keep; row 2: no action below 0.3 -> keep
+    assert over.actions.tolist() == [1, 0, 0]
+    assert over.overridden.tolist() == [True, False, False]
+    assert over.variance.tolist() == pytest.approx([0.1, 0.2, 0.5])
+
+
+def test_sampling_follows_probabilities():
+    actor = Actor("bayes")
+    pred = _pred([[0.2, 0.5, 0.3]] * 20000, [[0.01] * 3] * 20000)
+    g = torch.Generator().manual_seed(0)
+    acts = actor.choose(pred, "sample", g).actions
+    freq = torch.bincount(acts, minlength=3).float() / len(acts)
+    assert torch.allclose(freq, torch.tensor([0.2, 0.5, 0.3]), atol=0.015)
+
+
+def test_code_objective_matches_formula():
+    torch.manual_seed(0)
+    actor = Actor("bayes")
+    obs = torch.rand(6, 1, 32, 32) * 3
+    actor.train()
+    pred = actor(obs)
+    a = torch.tensor([0, 1, 2, 0, 1, 2])
+    adv = torch.tensor([1.0, -2.0, 0.5, 3.0, 0.0, -1.0])
+    mask = torch.tensor([1.0, 1, 1, 1, 0, 1])
+    out = actor_loss(actor, pred, a, adv, mask, objective="code", kl_weight=1e-3, entropy_coef=0.0)
+    # independent computation
+    y = F.one_hot(a, 3).float()
+    cov = pred.cov + 1e-3 * torch.eye(3)
+    d = (y - pred.mean).unsqueeze(-1)
+    nll = 0.5 * (d.transpose(1, 2) @ torch.linalg.inv(cov) @ d).squeeze() + 0.5 * torch.logdet(cov)
+    ce = -torch.log(pred.mean.gather(1, a[:, None]).squeeze(1))
+    m = mask.bool()
+    expect = 0.5 * (nll[m].mean() + 1e-3 * actor.kl()) + (adv * ce)[m].mean()
+    assert float(out.loss) == pytest.approx(float(expect), rel=1e-5)
+    thesis = actor_loss(actor, pred, a, adv, mask, objective="thesis", kl_weight=1e-3)
+    expect_t = (adv * nll)[m].mean() + 1e-3 * actor.kl()
+    assert float(thesis.loss) == pytest.approx(float(expect_t), rel=1e-5)
+
+
+def test_attack_loss_is_nll_for_bayes_and_ce_for_det():
+    torch.manual_seed(1)
+    obs = torch.rand(4, 1, 32, 32)
+    for kind in ("bayes", "det"):
+        actor = Actor(kind).eval()
+        pred = actor(obs)
+        a = pred.mean.argmax(-1)
+        loss = actor.attack_loss(pred, a)
+        assert loss.shape == (4,) and torch.isfinite(loss).all()
+        if kind == "det":
+            assert torch.allclose(loss, -torch.log(pred.mean.gather(1, a[:, None]).squeeze(1)))
+
+
+def test_checkpoint_round_trip_and_architecture_mismatch(tmp_path):
+    torch.manual_seed(0)
+    bayes, det = Actor("bayes"), Actor("det")
+    save_checkpoint(tmp_path / "ck", {"actor": bayes.state_dict()}, {"step": 5})
+    parts, meta = load_checkpoint(tmp_path / "ck")
+    assert meta["step"] == 5 and "torch" in meta["versions"]
+    fresh = Actor("bayes")
+    load_state_checked(fresh, parts["actor"], "ck")
+    for k, v in bayes.state_dict().items():
+        assert torch.equal(v, fresh.state_dict()[k])
+    with pytest.raises(CheckpointError, match="architecture"):
+        load_state_checked(det, parts["actor"], "ck")
+    (tmp_path / "ck" / "model.safetensors").write_bytes(b"garbage")
+    with pytest.raises(CheckpointError, match="corrupt"):
+        load_checkpoint(tmp_path / "ck")
+    with pytest.raises(CheckpointError, match="not a checkpoint"):
+        load_checkpoint(tmp_path / "nothing")

@@ -1,0 +1,131 @@
+"""Training runs: smoke, determinism, kill-and-resume, CLI."""
+
+import json
+
+import pytest
+import torch
+
+from activeslam.agents import TrainConfig, load_actor, preset, train
+from activeslam.agents.config import A2CConfig
+from activeslam.cli import main
+from activeslam.envs import ActiveSLAMVectorEnv
+from activeslam.errors import CheckpointError
+
+
+def _cfg(agent="bayes", steps=96, **kw):
+    return preset(
+        "thesis",
+        agent=agent,
+        world="circuit",
+        steps=steps,
+        epoch_steps=24,
+        progress=False,
+        tensorboard=False,
+        threads=1,
+        a2c=A2CConfig(n_envs=2, n_steps=8),
+        **kw,
+    )
+
+
+def _rows(path):
+    rows = [json.loads(x) for x in (path / "log.jsonl").read_text().splitlines()]
+    return [{k: v for k, v in r.items() if not k.startswith("time/")} for r in rows]
+
+
+@pytest.mark.parametrize("agent", ["bayes", "det"])
+def test_same_seed_same_logs(tmp_path, agent):
+    a = train(_cfg(agent, steps=48), tmp_path / "a")
+    b = train(_cfg(agent, steps=48), tmp_path / "b")
+    assert a["steps"] == 48 and a["epochs"] == 1
+    assert _rows(tmp_path / "a") == _rows(tmp_path / "b")
+    c = train(_cfg(agent, steps=48, seed=1), tmp_path / "c")
+    assert _rows(tmp_path / "c") != _rows(tmp_path / "a")
+    assert c["final_epoch"]["epoch/action_variance"] >= 0
+
+
+class _Killed(Exception):
+    pass
+
+
+def test_kill_and_resume_matches_uninterrupted(tmp_path):
+    full = train(_cfg(), tmp_path / "full")
+    calls = {"n": 0}
+
+    def dying_env(n, **kw):
+        env = ActiveSLAMVectorEnv(n, **kw)
+        step = env.step
+
+        def step_and_maybe_die(actions):
+            calls["n"] += 1
+            if calls["n"] == 24 + 10:  # in the second epoch, after the first checkpoint
+                raise _Killed
+            return step(actions)
+
+        env.step = step_and_maybe_die
+        return env
+
+    with pytest.raises(_Killed):
+        train(_cfg(), tmp_path / "killed", env_factory=dying_env)
+    resumed = train(_cfg(), tmp_path / "killed", resume=True)
+    assert resumed["steps"] == full["steps"]
+    assert _rows(tmp_path / "killed") == _rows(tmp_path / "full")  # no lost or duplicated rows
+    a = load_actor(tmp_path / "full" / "checkpoint")
+    b = load_actor(tmp_path / "killed" / "checkpoint")
+    for k, v in a.state_dict().items():
+        assert torch.equal(v, b.state_dict()[k]), k
+
+
+def test_resume_with_another_config_is_refused(tmp_path):
+    train(_cfg(steps=48), tmp_path / "r")
+    from activeslam.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="differs"):
+        train(_cfg(steps=48, seed=3), tmp_path / "r", resume=True)
+
+
+def test_train_cli_and_loading_into_the_other_architecture(tmp_path):
+    cfg_file = tmp_path / "c.yaml"
+    cfg_file.write_text(
+        "epoch_steps: 16\nprogress: false\ntensorboard: false\nthreads: 1\n"
+        "a2c:\n  n_envs: 2\n  n_steps: 8\n"
+    )
+    out = tmp_path / "run"
+    code = main(
+        [
+            "train",
+            "--agent",
+            "det",
+            "--world",
+            "circuit",
+            "--steps",
+            "32",
+            "--seed",
+            "0",
+            "--out",
+            str(out),
+            "--config",
+            str(cfg_file),
+        ]
+    )
+    assert code == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["agent"] == "det" and metrics["steps"] == 32
+    assert (out / "config.yaml").exists() and (out / "epochs.csv").exists()
+    actor = load_actor(out / "checkpoint")
+    assert actor.kind == "det"
+    from activeslam.agents import Actor
+    from activeslam.agents.checkpoint import load_checkpoint, load_state_checked
+
+    parts, _ = load_checkpoint(out / "checkpoint")
+    with pytest.raises(CheckpointError, match="does not match"):
+        load_state_checked(Actor("bayes"), parts["actor"], "x")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("a2c:\n  n_stepz: 3\n")
+    assert (
+        main(["train", "--agent", "det", "--out", str(tmp_path / "x"), "--config", str(bad)]) == 2
+    )
+
+
+def test_config_errors():
+    with pytest.raises(Exception, match="agent"):
+        TrainConfig(agent="bayesian")
