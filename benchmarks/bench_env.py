@@ -2,8 +2,9 @@
 
 Target (issue 4): >= 3,000 env-steps/s for :class:`ActiveSLAMVectorEnv` with 16
 robots and random actions (autoresets included). Also measures the single env
-and splits a vector step into simulator, SLAM and env overhead (reward,
-sanitising, observations, info, autoreset bookkeeping). The last line printed is
+and splits a vector step into simulator (steps and resets), SLAM (update, reset,
+coverage) and env overhead (reward, sanitising, observations, info, autoreset
+bookkeeping). The last line printed is
 one JSON object. ``--quick`` runs a short version.
 
     python benchmarks/bench_env.py [--quick] [--robots 16] [--steps 1500]
@@ -50,9 +51,9 @@ class _Accumulate:
     def __init__(self, fn, timer: _Timer):
         self.fn, self.timer = fn, timer
 
-    def __call__(self, *args):
+    def __call__(self, *args, **kwargs):
         t0 = time.perf_counter()
-        out = self.fn(*args)
+        out = self.fn(*args, **kwargs)
         self.timer.total += time.perf_counter() - t0
         return out
 
@@ -68,11 +69,12 @@ def bench_vector(n: int, steps: int, seed: int = 0, split: bool = False) -> dict
     eng = env._engine
     timers = {}
     if split:
-        timers["sim"] = eng.sim.step = _Timer(eng.sim.step)
+        sim_timer = timers["sim"] = eng.sim.step = _Timer(eng.sim.step)
+        eng.sim.reset = _Accumulate(eng.sim.reset, sim_timer)
         slam_timer = _Timer(None)
         for slam in eng.slams:
-            slam.update = _Accumulate(slam.update, slam_timer)
-            slam.coverage = _Accumulate(slam.coverage, slam_timer)
+            for name in ("update", "coverage", "reset", "uncertainty"):
+                setattr(slam, name, _Accumulate(getattr(slam, name), slam_timer))
         timers["slam"] = slam_timer
     actions = rng.integers(0, 3, (steps, n))
     ends = 0

@@ -196,3 +196,16 @@ def test_spawn_modes():
     assert spawns == [w[0], w[1], w[2], w[0]]
     assert tuple(env.reset(seed=0)[1]["pose"]) == w[0]  # a seed restarts the cycle
     assert np.array_equal(ActiveSLAMEnv().reset(seed=0)[1]["pose"], w[0])
+
+
+def test_world_instance_and_procedural_world():
+    from activeslam.world import load_world
+
+    world = load_world("procedural:3")
+    env = ActiveSLAMEnv(world=world, spawn="random")
+    assert env.world is world and env.config.world == world.name
+    obs, info = env.reset(seed=0)
+    assert env.observation_space.contains(obs) and world.is_free(*info["pose"][:2])
+    env.step(0)
+    with pytest.raises(ConfigError, match="spawn_index"):
+        ActiveSLAMEnv(spawn_index=99)
