@@ -91,7 +91,7 @@ class Gaussian(NamedTuple):
             c, p = self.cov.shape[-3], self.cov.shape[-1]
             blocks = self.cov.movedim(-3, -1)  # (B, P, P, C)
             full = torch.diag_embed(blocks)  # (B, P, P, C, C): [i, j, c, c'] = cov_c[i, j] d_cc'
-            full = full.permute(*range(len(batch)), -2, -5, -1, -4)  # (B, C, P, C', P')
+            full = full.permute(*range(len(batch)), -2, -4, -1, -3)  # (B, C, P, C', P')
             return full.reshape(*batch, c * p, c * p)
         raise ValueError(
             f"cannot flatten covariance of shape {tuple(self.cov.shape)} "
