@@ -35,7 +35,7 @@ def _rows(path):
 @pytest.mark.parametrize("agent", ["bayes", "det"])
 def test_same_seed_same_logs(tmp_path, agent):
     a = train(_cfg(agent, steps=48), tmp_path / "a")
-    b = train(_cfg(agent, steps=48), tmp_path / "b")
+    train(_cfg(agent, steps=48), tmp_path / "b")
     assert a["steps"] == 48 and a["epochs"] == 1
     assert _rows(tmp_path / "a") == _rows(tmp_path / "b")
     c = train(_cfg(agent, steps=48, seed=1), tmp_path / "c")
