@@ -58,7 +58,16 @@ class _Accumulate:
         return out
 
 
-def bench_vector(n: int, steps: int, seed: int = 0, split: bool = False) -> dict:
+def _random_actions(rng, shape, forward_prob: float | None) -> np.ndarray:
+    """Uniform actions, or forward with probability ``forward_prob`` (else a turn)."""
+    if forward_prob is None:
+        return rng.integers(0, 3, shape)
+    return np.where(rng.random(shape) < forward_prob, 0, rng.integers(1, 3, shape))
+
+
+def bench_vector(
+    n: int, steps: int, seed: int = 0, split: bool = False, forward_prob: float | None = None
+) -> dict:
     from activeslam.envs import ActiveSLAMVectorEnv
 
     env = ActiveSLAMVectorEnv(n)
@@ -76,7 +85,7 @@ def bench_vector(n: int, steps: int, seed: int = 0, split: bool = False) -> dict
             for name in ("update", "coverage", "reset", "uncertainty"):
                 setattr(slam, name, _Accumulate(getattr(slam, name), slam_timer))
         timers["slam"] = slam_timer
-    actions = rng.integers(0, 3, (steps, n))
+    actions = _random_actions(rng, (steps, n), forward_prob)
     ends = 0
     keyframes = 0
     t0 = time.perf_counter()
@@ -124,6 +133,12 @@ def main() -> None:
     parser.add_argument("--robots", type=int, default=16)
     parser.add_argument("--steps", type=int, default=1500, help="vector env steps")
     parser.add_argument("--quick", action="store_true", help="a short run")
+    parser.add_argument(
+        "--forward-prob",
+        type=float,
+        default=None,
+        help="also time a policy that drives forward with this probability (more keyframes)",
+    )
     args = parser.parse_args()
     cpu = _pin_one_core()
     steps = 150 if args.quick else args.steps
@@ -131,6 +146,9 @@ def main() -> None:
     vec = bench_vector(n, steps)
     vec_split = bench_vector(n, max(50, steps // 3), seed=1, split=True)
     single = bench_single(max(200, steps))
+    fwd = None
+    if args.forward_prob is not None:
+        fwd = bench_vector(n, steps, seed=2, split=True, forward_prob=args.forward_prob)
     print(f"vector env, {n} robots: {vec['env_steps_per_s']:.0f} env-steps/s")
     split = vec_split["split_ms_per_batch_step"]
     print("  per batch step [ms]: " + ", ".join(f"{k} {v:.3f}" for k, v in split.items()))
@@ -149,6 +167,17 @@ def main() -> None:
         "single_env_steps_per_s": round(single["env_steps_per_s"], 1),
         "target_env_steps_per_s": 3000,
     }
+    if fwd is not None:
+        print(f"forward-biased ({args.forward_prob}): {fwd['env_steps_per_s']:.0f} env-steps/s")
+        result["forward_biased"] = {
+            "forward_prob": args.forward_prob,
+            "env_steps_per_s": round(fwd["env_steps_per_s"], 1),
+            "keyframes": fwd["keyframes"],
+            "episode_ends": fwd["episode_ends"],
+            "split_ms_per_batch_step": {
+                k: round(v, 3) for k, v in fwd["split_ms_per_batch_step"].items()
+            },
+        }
     print(json.dumps(result))
 
 

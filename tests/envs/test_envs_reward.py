@@ -82,3 +82,16 @@ def test_truncated_at_epoch_length():
     ends = [env.step(1)[2:4] for _ in range(4)]
     assert ends == [(False, False)] * 3 + [(False, True)]
     assert ActiveSLAMEnv().config.max_episode_steps == 1500
+
+
+def test_graph_criterion_is_selectable():
+    env = ActiveSLAMEnv(slam={"graph_criterion": True})
+    pose_env = ActiveSLAMEnv()
+    env.reset(seed=0)
+    pose_env.reset(seed=0)
+    for _ in range(20):  # > one keyframe (0.25 m)
+        _, r, _, _, info = env.step(0)
+        _, _, _, _, pose_info = pose_env.step(0)
+        assert r == pytest.approx(eq_3_6(False, False, info["d_opt"]), abs=1e-12)
+    assert env.slam.n_keyframes > 1
+    assert info["d_opt"] != pose_info["d_opt"]  # a different criterion feeds the reward
