@@ -1,0 +1,111 @@
+"""KL (closed form vs Monte Carlo), Gaussian NLL, ELBO helpers, reductions."""
+
+import math
+
+import pytest
+import torch
+import torch.nn.functional as F
+from _mc import Z, random_spd
+
+from activeslam.vdp import (
+    Gaussian,
+    VDPConv2d,
+    VDPLinear,
+    VDPSequential,
+    elbo,
+    elbo_loss,
+    gaussian_nll,
+    kl_divergence,
+)
+
+
+def _mc_kl(layer, gen, n=200_000):
+    """Mean and SE of log q(w) - log p(w) over w ~ q."""
+    sp2 = layer.prior_var
+    params = [(layer.weight, layer.weight_var())]
+    if layer.bias_rho is not None:
+        params.append((layer.bias, F.softplus(layer.bias_rho)))
+    total = torch.zeros(n, dtype=torch.float64)
+    for m, s in params:
+        s = s.view(-1, *([1] * (m.dim() - 1))).expand_as(m) if s.shape != m.shape else s
+        eps = torch.randn((n, *m.shape), generator=gen, dtype=torch.float64)
+        w = m + s.sqrt() * eps
+        logq = (-0.5 * eps**2 - 0.5 * torch.log(2 * math.pi * s)).flatten(1).sum(1)
+        logp = (-0.5 * w**2 / sp2 - 0.5 * math.log(2 * math.pi * sp2)).flatten(1).sum(1)
+        total += logq - logp
+    return total.mean(), total.std() / n**0.5
+
+
+@pytest.mark.parametrize(
+    ("cls", "kw"),
+    [
+        (VDPLinear, {"variance": "unit"}),
+        (VDPLinear, {"variance": "weight", "bias_variance": True}),
+        (VDPConv2d, {"variance": "unit", "kernel_size": 2}),
+    ],
+)
+def test_closed_form_kl_equals_monte_carlo(gen, cls, kw):
+    layer = cls(3, 2, prior_var=0.5, **kw).double()
+    with torch.no_grad():
+        layer.rho.copy_(-1.0 + 0.5 * torch.randn(layer.rho.shape, generator=gen))
+        if layer.bias_rho is not None:
+            layer.bias_rho.fill_(-2.0)
+    mc, se = _mc_kl(layer, gen)
+    kl = layer.kl()
+    assert abs(kl.item() - mc.item()) < Z * se.item()
+    assert kl.item() > 0
+
+
+def test_kl_formula_per_unit():
+    """0.5 (d s / sp2 + |M|^2 / sp2 - d + d ln(sp2 / s)) per unit (DESIGN.md)."""
+    layer = VDPLinear(4, 2, prior_var=2.0).double()
+    s = layer.weight_var()
+    m2 = layer.weight.pow(2).sum(1)
+    d, sp2 = 4, 2.0
+    ref = 0.5 * (d * s / sp2 + m2 / sp2 - d + d * torch.log(sp2 / s))
+    assert torch.allclose(layer.kl(), ref.sum())
+
+
+def test_kl_divergence_sums_submodules_and_ignores_deterministic():
+    net = VDPSequential(VDPLinear(3, 4), VDPLinear(4, 2), VDPLinear(2, 2, deterministic=True))
+    assert torch.allclose(kl_divergence(net), net[0].kl() + net[1].kl())
+    assert torch.allclose(net.kl(), kl_divergence(net))
+    assert kl_divergence(torch.nn.Linear(2, 2)).item() == 0.0
+
+
+def test_nll_matches_multivariate_normal(gen):
+    mu = torch.randn(5, 3, generator=gen, dtype=torch.float64)
+    cov = random_spd(5, 3, 3, gen=gen)
+    y = torch.randn(5, 3, generator=gen, dtype=torch.float64)
+    eps = 1e-3
+    mvn = torch.distributions.MultivariateNormal(mu, cov + eps * torch.eye(3, dtype=torch.float64))
+    ref = -mvn.log_prob(y) - 1.5 * math.log(2 * math.pi)  # DESIGN.md's NLL has no 2 pi term
+    pred = Gaussian(mu, cov=cov)
+    assert torch.allclose(gaussian_nll(pred, y, reduction="none"), ref)
+    assert torch.allclose(gaussian_nll(pred, y), ref.mean())
+    assert torch.allclose(gaussian_nll(pred, y, reduction="sum"), ref.sum())
+    v = cov.diagonal(dim1=-2, dim2=-1)
+    assert torch.allclose(
+        gaussian_nll(Gaussian(mu, var=v), y), gaussian_nll(Gaussian(mu, cov=torch.diag_embed(v)), y)
+    )
+    with pytest.raises(ValueError):
+        gaussian_nll(pred, y, reduction="avg")
+
+
+def test_nll_handles_singular_softmax_covariance(gen):
+    """Softmax covariances are singular (rows sum to 0): eps I keeps Cholesky defined."""
+    p = torch.softmax(torch.randn(4, 3, generator=gen), -1)
+    jac = torch.diag_embed(p) - p.unsqueeze(-1) * p.unsqueeze(-2)
+    cov = jac @ jac
+    nll = gaussian_nll(Gaussian(p, cov=cov), F.one_hot(torch.tensor([0, 1, 2, 0]), 3).float())
+    assert torch.isfinite(nll)
+
+
+def test_elbo_helpers(gen):
+    net = VDPSequential(VDPLinear(3, 2))
+    x = torch.randn(4, 3, generator=gen)
+    y = torch.randn(4, 2, generator=gen)
+    out = net(x)
+    loss = elbo_loss(out, y, net, kl_weight=1e-3)
+    assert torch.allclose(loss, gaussian_nll(out, y) + 1e-3 * kl_divergence(net))
+    assert torch.allclose(elbo(out, y, net, kl_weight=1e-3), -loss)
