@@ -5,6 +5,7 @@ Pipeline (one sub-package per stage): ``world`` -> ``sim`` -> ``slam`` -> ``envs
 propagation layers) feeds ``agents``. See ``docs/architecture.md``.
 """
 
+import activeslam.envs.registration  # noqa: F401  (registers ActiveSLAM-v0 with Gymnasium)
 from activeslam.errors import ActiveSLAMError, CheckpointError, ConfigError, WorldError
 
 __version__ = "0.1.0"

@@ -75,6 +75,11 @@ class A2CConfig:
     """Actor learning rate with ``optimizer: adam``."""
     critic_lr: float = 1e-3
     """Critic Adam learning rate (thesis code)."""
+    rollout_graph: bool = True
+    """Keep the autograd graph of the rollout's actor forward passes (train mode) and
+    backpropagate through them at the update, instead of a second forward over the
+    batch: the loss is then exactly that of the distribution the actions were drawn
+    from, and each sample costs one forward less. Needs ``n_envs >= 2`` (batch norm)."""
     variance_threshold: float = 0.3
     """tau of the uncertainty-aware override (thesis code), used by ``act(mode="override")``."""
 

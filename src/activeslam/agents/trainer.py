@@ -32,6 +32,7 @@ from activeslam.agents.policy import Actor
 from activeslam.agents.rollout import RolloutBuffer
 from activeslam.config import from_dict, save_yaml, to_dict
 from activeslam.errors import CheckpointError, ConfigError
+from activeslam.vdp import Gaussian
 
 __all__ = ["A2CTrainer", "train", "epoch_seed", "load_actor"]
 
@@ -211,10 +212,16 @@ class A2CTrainer:
         while t < length:
             horizon = min(a2c.n_steps, length - t)
             buffer.reset()
-            obs_list, next_obs_list = [], []
-            self.actor.eval()
+            obs_list, next_obs_list, preds = [], [], []
+            keep_graph = a2c.rollout_graph and n >= 2
+            self.actor.train(keep_graph)
             for _ in range(horizon):
-                choice = self.actor.act(obs_t, "sample", self.generator, a2c.variance_threshold)
+                if keep_graph:
+                    pred = self.actor(obs_t)
+                    preds.append(pred)
+                    choice = self.actor.choose(pred, "sample", self.generator, a2c.variance_threshold)
+                else:
+                    choice = self.actor.act(obs_t, "sample", self.generator, a2c.variance_threshold)
                 actions = choice.actions.numpy()
                 next_obs, rewards, term, trunc, info = self.env.step(actions)
                 next_t = self._obs_tensor(next_obs)
@@ -241,7 +248,7 @@ class A2CTrainer:
                 obs_t = next_t
             t += horizon
             self.steps_done += horizon * n
-            update_row = self._update(buffer, obs_list, next_obs_list)
+            update_row = self._update(buffer, obs_list, next_obs_list, preds)
             if progress is not None:
                 progress.update(horizon * n)
                 progress.set_postfix(
@@ -274,7 +281,7 @@ class A2CTrainer:
         self.logger.log(self.steps_done, row, epoch_row=True)
         return row
 
-    def _update(self, buffer: RolloutBuffer, obs_list, next_obs_list) -> dict[str, float]:
+    def _update(self, buffer: RolloutBuffer, obs_list, next_obs_list, preds) -> dict[str, float]:
         a2c = self.config.a2c
         T, n = buffer.t, buffer.n_envs
         obs = torch.cat(obs_list)  # (T*N, 1, 32, 32), step-major
@@ -298,7 +305,14 @@ class A2CTrainer:
         if a2c.normalize_advantages and mask.sum() > 1:
             m = mask.bool()
             advantages = (advantages - advantages[m].mean()) / (advantages[m].std() + 1e-8)
-        pred = self.actor(obs)
+        if preds:  # the rollout's own forward passes (see A2CConfig.rollout_graph)
+            pred = Gaussian(
+                torch.cat([p.mean for p in preds]),
+                None if preds[0].var is None else torch.cat([p.var for p in preds]),
+                None if preds[0].cov is None else torch.cat([p.cov for p in preds]),
+            )
+        else:
+            pred = self.actor(obs)
         aloss = actor_loss(
             self.actor, pred, actions, advantages, mask,
             objective=a2c.objective, kl_weight=a2c.kl_weight,
@@ -321,7 +335,7 @@ class A2CTrainer:
         self.updates_done += 1
         valid = mask.bool()
         return {
-            "train/actor_loss": float(aloss.loss),
+            "train/actor_loss": float(aloss.loss.detach()),
             "train/policy_loss": aloss.policy,
             "train/nll": aloss.nll,
             "train/kl": aloss.kl,
