@@ -113,51 +113,51 @@ def run_benchmarks(quick: bool, variants: list[str]) -> dict:
 
 
 # -- Monte Carlo error table (docs/vdp.md) ------------------------------------------------
+def _rel_var_err(v_vdp: torch.Tensor, v_mc: torch.Tensor, v_in: torch.Tensor) -> float:
+    """Median of |v_vdp - v_mc| / v_mc over entries with v_mc > 1e-6 v_in."""
+    keep = v_mc > 1e-6 * v_in
+    return ((v_vdp - v_mc).abs()[keep] / v_mc[keep]).median().item()
+
+
 def _mc_elementwise(layer, fn, var: float, n: int, gen: torch.Generator) -> tuple[float, float]:
-    """Max over a mean grid of |mean error| / sd_mc and |var error| / var_mc."""
+    """Max |mean error| / input sd over a grid of means; median relative variance error."""
     mu = torch.linspace(-2.0, 2.0, 21, dtype=torch.float64)
     v = torch.full_like(mu, var)
     out = layer(Gaussian(mu, var=v))
     x = mu + v.sqrt() * torch.randn(n, mu.numel(), generator=gen, dtype=torch.float64)
     y = fn(x)
-    m_mc, v_mc = y.mean(0), y.var(0)
-    sd = v_mc.sqrt().clamp_min(1e-300)
-    em = ((out.mean - m_mc).abs() / sd).max().item()
-    ev = ((out.var - v_mc).abs() / v_mc.clamp_min(1e-300)).median().item()
-    return em, ev
+    em = ((out.mean - y.mean(0)).abs() / v.sqrt()).max().item()
+    return em, _rel_var_err(out.var, y.var(0), v)
 
 
 def _mc_softmax(var: float, n: int, gen: torch.Generator) -> tuple[float, float]:
+    """64 random (mu, Sigma ~ var): median over cases of max |mean error| / input sd and of
+    the relative Frobenius error of the covariance."""
     mu = torch.randn(64, 3, generator=gen, dtype=torch.float64)
     a = torch.randn(64, 3, 3, generator=gen, dtype=torch.float64)
     cov = var * (a @ a.transpose(-1, -2) / 3 + 0.1 * torch.eye(3, dtype=torch.float64))
     out = VDPSoftmax()(Gaussian(mu, cov=cov))
-    x = (
-        mu
-        + (torch.linalg.cholesky(cov) @ torch.randn(n, 64, 3, 1, generator=gen, dtype=mu.dtype))[
-            ..., 0
-        ]
-    )
-    p = torch.softmax(x, -1)
+    eps = torch.randn(n, 64, 3, 1, generator=gen, dtype=mu.dtype)
+    p = torch.softmax(mu + (torch.linalg.cholesky(cov) @ eps)[..., 0], -1)
     m_mc = p.mean(0)
     d = p - m_mc
     c_mc = torch.einsum("nbi,nbj->bij", d, d) / (n - 1)
-    em = (out.mean - m_mc).abs().amax(-1) / c_mc.diagonal(dim1=-2, dim2=-1).amax(-1).sqrt()
+    sd_in = cov.diagonal(dim1=-2, dim2=-1).amax(-1).sqrt()
+    em = (out.mean - m_mc).abs().amax(-1) / sd_in
     ec = (out.cov - c_mc).flatten(1).norm(dim=-1) / c_mc.flatten(1).norm(dim=-1)
     return em.median().item(), ec.median().item()
 
 
 def _mc_maxpool(var: float, n: int, gen: torch.Generator) -> tuple[float, float]:
-    mu = torch.randn(16, 1, 2, 2, generator=gen, dtype=torch.float64)
+    """2x2 windows with random means: median |mean error| / input sd, median rel var error."""
+    mu = torch.randn(64, 1, 2, 2, generator=gen, dtype=torch.float64)
     v = torch.full_like(mu, var)
     out = VDPMaxPool2d(2)(Gaussian(mu, var=v))
     x = mu + v.sqrt() * torch.randn(n, *mu.shape, generator=gen, dtype=mu.dtype)
-    y = x.flatten(2).amax(-1)  # (n, 16, 1)
-    m_mc, v_mc = y.mean(0), y.var(0)
-    om, ov = out.mean.reshape(16, 1), out.var.reshape(16, 1)
-    em = ((om - m_mc).abs() / v_mc.sqrt()).median().item()
-    ev = ((ov - v_mc).abs() / v_mc).median().item()
-    return em, ev
+    y = x.flatten(2).amax(-1)  # (n, 64)
+    om, ov = out.mean.reshape(64), out.var.reshape(64)
+    em = ((om - y.mean(0)).abs() / var**0.5).median().item()
+    return em, _rel_var_err(ov, y.var(0), torch.full_like(ov, var))
 
 
 def mc_table(n: int = 200_000) -> str:
@@ -175,14 +175,16 @@ def mc_table(n: int = 200_000) -> str:
     for name, layer, fn in rows:
         errs = [_mc_elementwise(layer, fn, v, n, gen) for v in variances]
         lines.append(
-            f"| {name} | max mean err / sd | " + " | ".join(f"{e[0]:.3f}" for e in errs) + " |"
+            f"| {name} | max mean err / input sd | "
+            + " | ".join(f"{e[0]:.3f}" for e in errs)
+            + " |"
         )
         lines.append(
             f"| {name} | median rel var err | " + " | ".join(f"{e[1]:.3f}" for e in errs) + " |"
         )
     errs = [_mc_softmax(v, n // 4, gen) for v in variances]
     lines.append(
-        "| softmax (3), Taylor | median max mean err / sd | "
+        "| softmax (3), Taylor | median max mean err / input sd | "
         + " | ".join(f"{e[0]:.3f}" for e in errs)
         + " |"
     )
@@ -193,7 +195,7 @@ def mc_table(n: int = 200_000) -> str:
     )
     errs = [_mc_maxpool(v, n // 4, gen) for v in variances]
     lines.append(
-        "| max-pool 2x2, argmax | median mean err / sd | "
+        "| max-pool 2x2, argmax | median mean err / input sd | "
         + " | ".join(f"{e[0]:.3f}" for e in errs)
         + " |"
     )
