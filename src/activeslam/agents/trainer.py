@@ -340,7 +340,7 @@ class A2CTrainer:
             "train/nll": aloss.nll,
             "train/kl": aloss.kl,
             "train/entropy": aloss.entropy,
-            "train/value_loss": float(closs),
+            "train/value_loss": float(closs.detach()),
             "train/actor_lr": lr,
             "train/grad_norm_actor": float(grad_actor),
             "train/grad_norm_critic": float(grad_critic),
