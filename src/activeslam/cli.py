@@ -64,6 +64,58 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_levels(text: str | None) -> tuple[float, ...] | None:
+    if text is None:
+        return None
+    try:
+        levels = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        from activeslam.errors import ConfigError
+
+        raise ConfigError(f"--levels {text!r}: expected comma-separated numbers") from None
+    return levels
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from activeslam.robustness import EvalConfig, evaluate
+
+    threshold = None if args.threshold == "calibrated" else float(args.threshold)
+    cfg = EvalConfig(
+        noise=args.noise,
+        levels=_parse_levels(args.levels),
+        epochs=args.epochs,
+        epoch_steps=args.epoch_steps,
+        robots=args.robots,
+        seed=args.seed,
+        mode=args.mode,
+        threshold=threshold,
+        clip_min=0.0 if args.clip else None,
+        include_clean=not args.no_clean,
+        pgd_steps=args.pgd_steps,
+        world=args.world,
+    )
+    metrics = evaluate(args.checkpoint, cfg, Path(args.out), workers=args.workers)
+    for s in metrics["levels"]:
+        mon = s.get("monitor") or {}
+        snr = "inf" if s["snr_db"] is None else f"{s['snr_db']:.1f}"
+        print(
+            f"{s['label']:>14}: return avg {s['return']['mean']:8.1f} max {s['return']['max']:8.1f}"
+            f"  collisions {s['collisions']['mean']:5.2f}  SNR {snr:>5} dB"
+            f"  variance {s['variance'] or 0:.4g}"
+            + (f"  AUROC {mon['auroc']:.3f}" if mon.get("auroc") is not None else "")
+        )
+    print(f"wrote {Path(args.out) / 'metrics.json'} ({metrics['wall_seconds']:.0f} s)")
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from activeslam.report.build import build_report
+
+    page = build_report(args.dirs, Path(args.out))
+    print(f"wrote {page} and {page.with_name('report.md')}")
+    return 0
+
+
 def _demo(args: argparse.Namespace) -> int:
     from activeslam.report.demo import run_demo
 
@@ -112,6 +164,37 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint")
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
     train.set_defaults(func=_train)
+
+    ev = sub.add_parser("evaluate", help="robustness sweep of a checkpoint under noise or attacks")
+    ev.add_argument(
+        "--checkpoint", required=True,
+        help="training checkpoint dir, or a baseline: random, forward, frontier",
+    )  # fmt: skip
+    ev.add_argument(
+        "--noise", choices=["none", "gaussian", "fgsm", "pgd", "stealth"], default="gaussian"
+    )
+    ev.add_argument("--levels", help="comma-separated sigma/eps [m] (default: the thesis's list)")
+    ev.add_argument("--epochs", type=int, default=200, help="epochs per level (default 200)")
+    ev.add_argument("--epoch-steps", type=int, default=1500, help="steps per epoch (default 1500)")
+    ev.add_argument("--robots", type=int, default=16, help="robots in parallel (default 16)")
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--mode", choices=["greedy", "override"], default="greedy")
+    ev.add_argument(
+        "--threshold", default="0.3",
+        help="override threshold: a number (thesis 0.3) or 'calibrated' (the monitor's)",
+    )  # fmt: skip
+    ev.add_argument("--clip", action="store_true", help="clip perturbed depth at 0 m")
+    ev.add_argument("--no-clean", action="store_true", help="skip the clean reference level")
+    ev.add_argument("--pgd-steps", type=int, default=10)
+    ev.add_argument("--world", default=None, help="default: the checkpoint's world")
+    ev.add_argument("--workers", type=int, default=1, help="levels in parallel processes")
+    ev.add_argument("--out", required=True, help="output directory")
+    ev.set_defaults(func=_evaluate)
+
+    rep = sub.add_parser("report", help="tables and figures (HTML + Markdown) from evaluate runs")
+    rep.add_argument("dirs", nargs="+", metavar="DIR", help="evaluate/train output directories")
+    rep.add_argument("--out", required=True, help="report directory")
+    rep.set_defaults(func=_report)
 
     demo = sub.add_parser("demo", help="the README's main job: a short end-to-end run and report")
     demo.add_argument("--out", default="runs/demo", help="output directory (default runs/demo)")

@@ -1,0 +1,195 @@
+"""The thesis's result tables (Tables 4.1 and 4.2), with statistics.
+
+Format (thesis): one column per noise level, rows ``Variance``, ``SNR``,
+``(Bay)Max``, ``(Bay)Avg``, ``(DET)Max``, ``(DET)Avg``. We add a ``clean``
+column and rows for the median, collisions, coverage, the warning monitor
+(AUROC, detection at 1% false alarms), the override variant when evaluated, and
+the baselines (random, forward, frontier: their clean epoch returns and
+collisions, repeated in every column since they do not see the depth frame).
+
+Cells: with one seed, the value (for ``Avg`` also the 95% t-interval of the mean
+over the epochs, ``mean [lo, hi]``); with several seeds, the mean over seeds of the
+per-seed value +- the half-width of the 95% t-interval over seeds.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from activeslam.report.collect import EvalRun
+from activeslam.robustness.statistics import mean_ci
+
+__all__ = ["Table", "thesis_table", "THESIS_ROWS"]
+
+THESIS_ROWS = ("Variance", "SNR", "(Bay)Max", "(Bay)Avg", "(DET)Max", "(DET)Avg")
+_SHORT = {
+    "bayes": "Bay",
+    "det": "DET",
+    "bayes+override": "Bay+override",
+    "det+override": "DET+override",
+}
+_NOISE_TITLE = {
+    "gaussian": "Gaussian noise (thesis Table 4.1)",
+    "fgsm": "FGSM attacks (thesis Table 4.2)",
+    "pgd": "PGD attacks (beyond the thesis)",
+    "stealth": "Stealth PGD aimed at the variance monitor (beyond the thesis)",
+}
+
+
+@dataclass
+class Cell:
+    mean: float
+    lo: float
+    hi: float
+    n_seeds: int
+
+    def text(self, digits: int = 1) -> str:
+        if not math.isfinite(self.mean):
+            return "-"
+        f = f"{{:.{-digits}g}}" if digits < 0 else f"{{:.{digits}f}}"
+        if self.n_seeds >= 2 and math.isfinite(self.lo):
+            return f"{f.format(self.mean)} ± {f.format((self.hi - self.lo) / 2)}"
+        if self.n_seeds == 1 and math.isfinite(self.lo):
+            return f"{f.format(self.mean)} [{f.format(self.lo)}, {f.format(self.hi)}]"
+        return f.format(self.mean)
+
+
+@dataclass
+class Table:
+    """A thesis-format table: ``columns`` (level labels) and named rows of cells."""
+
+    noise: str
+    title: str
+    columns: list[str]
+    rows: list[tuple[str, list[Cell], int]]
+    """(row name, a cell per column, digits: decimals, or significant digits if negative)."""
+
+    def markdown(self) -> str:
+        head = "| | " + " | ".join(self.columns) + " |"
+        sep = "|---|" + "---|" * len(self.columns)
+        body = [
+            f"| {name} | " + " | ".join(c.text(d) for c in cells) + " |"
+            for name, cells, d in self.rows
+        ]
+        return "\n".join([head, sep, *body])
+
+    def html(self) -> str:
+        head = "<tr><th></th>" + "".join(f"<th>{c}</th>" for c in self.columns) + "</tr>"
+        body = "".join(
+            f"<tr><th>{name}</th>" + "".join(f"<td>{c.text(d)}</td>" for c in cells) + "</tr>"
+            for name, cells, d in self.rows
+        )
+        return f"<table><caption>{self.title}</caption>{head}{body}</table>"
+
+    def write_csv(self, path: Path) -> Path:
+        with open(path, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["row", "level", "mean", "ci95_lo", "ci95_hi", "n_seeds"])
+            for name, cells, _ in self.rows:
+                for col, c in zip(self.columns, cells, strict=True):
+                    w.writerow([name, col, c.mean, c.lo, c.hi, c.n_seeds])
+        return path
+
+
+def _level_value(runs: list[EvalRun], label: str, getter) -> Cell:
+    """Across seeds: the mean of getter(level summary) +- t CI; one seed: getter's own CI."""
+    vals, single_ci = [], None
+    for r in runs:
+        s = r.level(label)
+        if s is None:
+            continue
+        v = getter(s)
+        if isinstance(v, tuple):
+            v, single_ci = v[0], v[1]
+        if v is not None:
+            vals.append(float(v))
+    if not vals:
+        return Cell(math.nan, math.nan, math.nan, 0)
+    if len(vals) == 1:
+        lo, hi = single_ci if single_ci else (math.nan, math.nan)
+        return Cell(vals[0], _f(lo), _f(hi), 1)
+    m, lo, hi = mean_ci(vals)
+    return Cell(m, lo, hi, len(vals))
+
+
+def _f(v) -> float:
+    return math.nan if v is None else float(v)
+
+
+def _labels(runs: list[EvalRun], noise: str) -> list[str]:
+    labels: list[str] = []
+    for r in runs:
+        for s in r.metrics["levels"]:
+            if s["label"] not in labels:
+                labels.append(s["label"])
+    clean = [x for x in labels if x == "clean"]
+    rest = sorted((x for x in labels if x != "clean"), key=lambda x: float(x.split(":")[1]))
+    return clean + rest
+
+
+def thesis_table(runs: list[EvalRun], noise: str) -> Table:
+    """The table of ``noise`` from the evaluation runs (any agents, any seeds)."""
+    agents_runs = [r for r in runs if r.noise == noise]
+    labels = _labels(agents_runs, noise)
+    by_agent: dict[str, list[EvalRun]] = {}
+    for r in agents_runs:
+        by_agent.setdefault(r.agent, []).append(r)
+    bay = by_agent.get("bayes", [])
+    det = by_agent.get("det", [])
+    ref = bay or det or next(iter(by_agent.values()), [])
+
+    def row(runs_, getter):
+        return [_level_value(runs_, lb, getter) for lb in labels]
+
+    ret_max = lambda s: s["return"]["max"]  # noqa: E731
+    ret_avg = lambda s: (s["return"]["mean"], s["return"]["ci95"])  # noqa: E731
+    rows: list[tuple[str, list[Cell], int]] = [
+        ("Variance", row(bay, lambda s: s["variance"]), -4),
+        ("SNR", row(ref, lambda s: s["snr_db"]), 1),
+        ("(Bay)Max", row(bay, ret_max), 1),
+        ("(Bay)Avg", row(bay, ret_avg), 1),
+        ("(DET)Max", row(det, ret_max), 1),
+        ("(DET)Avg", row(det, ret_avg), 1),
+    ]
+    for agent in ("bayes", "det"):
+        rs = by_agent.get(agent, [])
+        if not rs:
+            continue
+        short = _SHORT[agent]
+        rows.append((f"({short})Median", row(rs, lambda s: s["return"]["median"]), 1))
+        rows.append((f"({short})Collisions", row(rs, lambda s: s["collisions"]["mean"]), 2))
+        rows.append((f"({short})Coverage", row(rs, lambda s: s["coverage"]["mean"]), 3))
+    if bay:
+        rows.append(("(Bay)AUROC", row(bay, lambda s: (s.get("monitor") or {}).get("auroc")), 3))
+        rows.append(
+            (
+                "(Bay)Detect@1%FA",
+                row(bay, lambda s: (s.get("monitor") or {}).get("detection_rate")),
+                3,
+            )
+        )
+    for agent in ("bayes+override", "det+override"):
+        rs = by_agent.get(agent, [])
+        if rs:
+            short = _SHORT[agent]
+            rows.append((f"({short})Avg", row(rs, ret_avg), 1))
+            rows.append((f"({short})Collisions", row(rs, lambda s: s["collisions"]["mean"]), 2))
+            rows.append((f"({short})OverrideRate", row(rs, lambda s: s["override_rate"]), 3))
+    return Table(noise, _NOISE_TITLE.get(noise, noise), labels, rows)
+
+
+def baseline_rows(runs: list[EvalRun], columns: list[str]) -> list[tuple[str, list[Cell], int]]:
+    """Reference rows of the baselines (clean), repeated across ``columns``."""
+    rows = []
+    for name in ("random", "forward", "frontier"):
+        rs = [r for r in runs if r.agent == name]
+        if not rs:
+            continue
+        avg = _level_value(rs, "clean", lambda s: (s["return"]["mean"], s["return"]["ci95"]))
+        col = _level_value(rs, "clean", lambda s: s["collisions"]["mean"])
+        rows.append((f"({name})Avg", [avg] * len(columns), 1))
+        rows.append((f"({name})Collisions", [col] * len(columns), 2))
+    return rows
