@@ -1,16 +1,20 @@
 """``activeslam demo``: the README's main job on the built-in default world.
 
-It grows with the project. Today it renders the default world (robot, LiDAR
-rays, depth image), drives a short seeded random-walk episode in the batched
-simulator, writes the episode as a GIF and the run's figures to
-``OUT/metrics.json``, and runs SLAM-based frontier exploration when the SLAM
-stage is installed.
+It renders the default world (robot, LiDAR rays, depth image), drives a short
+seeded random-walk episode in the batched simulator (``random_walk.gif``), runs
+SLAM-based frontier exploration, and then the thesis's robustness experiment in
+miniature: the Bayesian and deterministic agents (the shipped checkpoints in
+``activeslam/models/{bayes,det}``; when absent, small ones trained on the spot,
+and the output says so) under a few Gaussian and FGSM levels, with the random,
+forward and frontier baselines, for a few short epochs (labelled as such), and
+writes the report (``OUT/report/report.html`` and ``report.md``).
 """
 
 from __future__ import annotations
 
 import json
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -62,10 +66,91 @@ def _random_walk(world, steps: int, seed: int, out: Path) -> dict:
     }
 
 
+SHIPPED_MODELS = Path(__file__).resolve().parent.parent / "models"
+
+
+@dataclass(frozen=True)
+class DemoSweep:
+    """The reduced robustness sweep of the demo."""
+
+    gaussian: tuple[float, ...]
+    fgsm: tuple[float, ...]
+    epochs: int
+    epoch_steps: int
+    robots: int
+    train_steps: int
+    workers: int
+
+
+FULL = DemoSweep((0.1, 0.3, 0.5), (0.01, 0.05, 0.2), 4, 250, 4, 3000, 2)
+QUICK = DemoSweep((0.5,), (0.2,), 2, 30, 2, 128, 1)
+
+
+def shipped_checkpoint(agent: str, models: Path = SHIPPED_MODELS) -> Path | None:
+    """``models/<agent>`` when it holds a checkpoint (``meta.json``), else None."""
+    d = models / agent
+    return d if (d / "meta.json").exists() else None
+
+
+def _agents(out: Path, sweep: DemoSweep, world_name: str, seed: int, say) -> dict[str, dict]:
+    import torch
+
+    from activeslam.agents import A2CConfig, preset, train
+
+    agents = {}
+    for agent in ("bayes", "det"):
+        ck = shipped_checkpoint(agent)
+        if ck is not None:
+            say(f"demo: using the shipped {agent} checkpoint {ck}")
+            agents[agent] = {"checkpoint": str(ck), "shipped": True}
+            continue
+        run = out / "train" / agent
+        say(
+            f"demo: no shipped {agent} checkpoint in {SHIPPED_MODELS / agent}: training a small "
+            f"one ({sweep.train_steps} steps, NOT the thesis agent) into {run}"
+        )
+        threads = torch.get_num_threads()
+        cfg = preset(
+            "thesis", agent=agent, world=world_name, seed=seed, steps=sweep.train_steps,
+            epoch_steps=min(250, sweep.train_steps), a2c=A2CConfig(n_envs=4, n_steps=16),
+            progress=False, tensorboard=False, threads=1,
+        )  # fmt: skip
+        t0 = time.perf_counter()
+        train(cfg, run)
+        torch.set_num_threads(threads)
+        agents[agent] = {
+            "checkpoint": str(run / "checkpoint"),
+            "shipped": False,
+            "train_steps": sweep.train_steps,
+            "train_seconds": time.perf_counter() - t0,
+        }
+    return agents
+
+
+def _sweep(out: Path, sweep: DemoSweep, agents: dict, world_name: str, seed: int, say) -> dict:
+    from activeslam.robustness import EvalConfig, evaluate
+
+    runs = {}
+    common = dict(epochs=sweep.epochs, epoch_steps=sweep.epoch_steps, robots=sweep.robots,
+                  seed=seed, world=world_name)  # fmt: skip
+    for agent, info in agents.items():
+        for noise, levels in (("gaussian", sweep.gaussian), ("fgsm", sweep.fgsm)):
+            d = out / "eval" / f"{agent}_{noise}"
+            cfg = EvalConfig(noise=noise, levels=levels, include_clean=True, **common)
+            m = evaluate(info["checkpoint"], cfg, d, workers=sweep.workers)
+            runs[f"{agent}/{noise}"] = {"dir": str(d), "seconds": m["wall_seconds"]}
+            say(f"demo: evaluated {agent} under {noise} {levels} in {m['wall_seconds']:.0f} s")
+    for base in ("random", "forward", "frontier"):
+        d = out / "eval" / f"baseline_{base}"
+        m = evaluate(base, EvalConfig(noise="none", **common), d)
+        runs[f"baseline/{base}"] = {"dir": str(d), "seconds": m["wall_seconds"]}
+    return runs
+
+
 def run_demo(
     out: Path, *, quick: bool = False, world_name: str = "circuit2", seed: int = 0
 ) -> Path:
-    """Run the demo into ``out``; returns the path of the main result file."""
+    """Run the demo into ``out``; returns the path of the report page (``report/report.html``)."""
     from activeslam.sim.picture import render_world_picture
     from activeslam.world import load_world
 
@@ -88,6 +173,28 @@ def run_demo(
             seed=seed,
             out=out / "explore",
         )
+    from activeslam.report.build import build_report
+
+    sweep = QUICK if quick else FULL
+    t0 = time.perf_counter()
+    agents = _agents(out, sweep, world_name, seed, print)
+    metrics["agents"] = agents
+    metrics["evaluations"] = _sweep(out, sweep, agents, world_name, seed, print)
+    notes = [
+        f"Demo sweep: {sweep.epochs} epochs of {sweep.epoch_steps} steps per level (the thesis: "
+        "200 epochs of 1500 steps), a few levels only."
+    ]
+    trained = [a for a, i in agents.items() if not i["shipped"]]
+    if trained:
+        notes.append(
+            f"No shipped checkpoints for {trained}: the demo trained small ones "
+            f"({sweep.train_steps} steps each); these are not the thesis's agents."
+        )
+    dirs = [v["dir"] for v in metrics["evaluations"].values()]
+    dirs += [str(out / "train" / a) for a in trained]
+    report = build_report(dirs, out / "report", title="activeslam demo report", notes=notes)
+    metrics["report"] = str(report.relative_to(out))
+    metrics["robustness_seconds"] = time.perf_counter() - t0
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float))
-    print(json.dumps(metrics, indent=2, default=float))
-    return out / "metrics.json"
+    print(f"demo: report written to {report} (and {report.with_name('report.md')})")
+    return report

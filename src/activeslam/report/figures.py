@@ -214,11 +214,12 @@ def reward_vs_snr(evals: list[EvalRun], out: Path) -> list[Path]:
 
 
 def _load_traj(run: EvalRun, label: str):
-    base = run.path / "trajectories" / label.replace(":", "_")
-    if not base.with_suffix(".npz").exists():
+    stem = run.path / "trajectories" / label.replace(":", "_")
+    npz, js = Path(f"{stem}.npz"), Path(f"{stem}.json")
+    if not npz.exists():
         return None
-    arrays = dict(np.load(base.with_suffix(".npz")))
-    meta = json.loads(base.with_suffix(".json").read_text())
+    arrays = dict(np.load(npz))
+    meta = json.loads(js.read_text())
     return arrays, meta
 
 
