@@ -156,3 +156,23 @@ def test_bad_configs():
     with pytest.raises(ConfigError, match="seeds"):
         BatchSimulator(world, 2, seed=[1, 2, 3])
     assert RobotConfig(body="burger").body_radius == pytest.approx(0.105)
+
+
+def test_partial_reset_senses_only_the_reset_robots():
+    world = load_world("circuit")
+    a = BatchSimulator(world, 3, seed=[1, 2, 3])
+    b = BatchSimulator(world, 3, seed=[1, 2, 3])
+    vel = THESIS_ACTIONS.to_velocity([0, 1, 2])
+    for _ in range(5):
+        a.step(vel)
+        b.step(vel)
+    spawn = np.asarray(world.spawns[0])[None]
+    step = a.reset(spawn, np.array([1]))  # only robot 1 restarts in a
+    np.testing.assert_array_equal(step.pose[1], spawn[0])
+    np.testing.assert_array_equal(step.odom_delta, 0.0)
+    for _ in range(5):
+        sa, sb = a.step(vel), b.step(vel)
+    # robots 0 and 2 drew no noise at robot 1's reset: their numbers are unchanged
+    for i in (0, 2):
+        np.testing.assert_array_equal(sa.lidar[i], sb.lidar[i])
+        np.testing.assert_array_equal(sa.odom[i], sb.odom[i])

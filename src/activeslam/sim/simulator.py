@@ -13,7 +13,7 @@ touches, so under the default rule a blocked move is rare.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -32,6 +32,10 @@ from activeslam.sim.robot import RobotConfig, integrate_unicycle
 from activeslam.world.grid import World
 
 __all__ = ["SimConfig", "SimStep", "BatchSimulator"]
+
+
+def _copy(value):
+    return None if value is None else value.copy()
 
 
 @dataclass(frozen=True)
@@ -113,6 +117,7 @@ class BatchSimulator:
         self.camera = DepthCamera(self.config.camera)
         self._occupied = np.ascontiguousarray(world.occupied)
         self.rngs = self._make_rngs(seed)
+        self._last: SimStep | None = None
         self.pose = np.zeros((n, 3))
         self.odom = np.zeros((n, 3))
         self.reset(np.tile(np.asarray(world.spawns[0] if world.spawns else (0, 0, 0)), (n, 1)))
@@ -130,16 +135,32 @@ class BatchSimulator:
 
     # --------------------------------------------------------------------- API
     def reset(self, poses: np.ndarray, index: np.ndarray | None = None) -> SimStep:
-        """Place robots (all, or those in ``index``) at ``poses``; odometry restarts there."""
+        """Place robots (all, or those in ``index``) at ``poses``; odometry restarts there.
+
+        Only the placed robots are sensed and draw noise, so robot ``i``'s numbers do
+        not depend on when the others reset. The other rows of the returned step
+        repeat those robots' last sensing with a zero odometry increment.
+        """
         poses = np.atleast_2d(np.asarray(poses, dtype=np.float64))
-        idx = np.arange(self.n) if index is None else np.asarray(index)
+        idx = np.arange(self.n) if index is None else np.atleast_1d(np.asarray(index))
         self.pose[idx] = poses
         self.odom[idx] = poses
-        return self._sense(
-            np.zeros((self.n, 3)),
-            np.zeros((self.n, 3, 3)) + 1e-10 * np.eye(3),
-            np.zeros(self.n, bool),
+        k = len(idx)
+        fresh = self._sense(
+            np.zeros((k, 3)), np.zeros((k, 3, 3)) + 1e-10 * np.eye(3), np.zeros(k, bool), idx
         )
+        if index is None or self._last is None:
+            self._last = fresh
+            return fresh
+        merged = SimStep(**{f.name: _copy(getattr(self._last, f.name)) for f in fields(SimStep)})
+        merged.odom_delta[:] = 0.0
+        merged.odom_cov[:] = 1e-10 * np.eye(3)
+        for f in fields(SimStep):
+            value = getattr(fresh, f.name)
+            if value is not None:
+                getattr(merged, f.name)[idx] = value
+        self._last = merged
+        return merged
 
     def set_rng(self, i: int, rng: np.random.Generator) -> None:
         """Give robot ``i`` a new generator (used by env resets with a seed)."""
@@ -172,26 +193,30 @@ class BatchSimulator:
         return self._sense(delta, cov, blocked)
 
     # ---------------------------------------------------------------- sensing
-    def _sense(self, delta: np.ndarray, cov: np.ndarray, blocked: np.ndarray) -> SimStep:
+    def _sense(
+        self, delta: np.ndarray, cov: np.ndarray, blocked: np.ndarray, idx: np.ndarray | None = None
+    ) -> SimStep:
+        """Sense robots ``idx`` (default all); every robot draws from its own generator."""
         w = self.world
-        gx, gy = w.world_to_grid(self.pose[:, 0], self.pose[:, 1])
-        gyaw = self.pose[:, 2] - w.origin[2]
+        pose = self.pose if idx is None else self.pose[idx]
+        rngs = self.rngs if idx is None else [self.rngs[i] for i in idx]
+        n = pose.shape[0]
+        gx, gy = w.world_to_grid(pose[:, 0], pose[:, 1])
+        gyaw = pose[:, 2] - w.origin[2]
         grid_poses = np.stack([gx, gy, gyaw], axis=1)
         lid = self.config.lidar
         cam = self.config.camera
         # Draw every robot's noise from its own generator, in a fixed order.
-        lidar_noise = np.stack([rng.standard_normal(lid.n_beams) for rng in self.rngs])
+        lidar_noise = np.stack([rng.standard_normal(lid.n_beams) for rng in rngs])
         true = self.lidar.true_ranges(w, grid_poses)
         ranges = self.lidar.measure(true, lidar_noise)
         depth = labels = None
         if self.config.render_depth:
             depth, labels = self.camera.render(w, grid_poses)
             if cam.noise_coeff > 0:
-                noise = np.stack(
-                    [rng.standard_normal((cam.height, cam.width)) for rng in self.rngs]
-                )
+                noise = np.stack([rng.standard_normal((cam.height, cam.width)) for rng in rngs])
                 depth = self.camera.add_noise(depth, noise[:, None])
-        clear = np.empty(self.n)
+        clear = np.empty(n)
         body_clearance(self._occupied, w.resolution, gx, gy, self.CLEARANCE_CAP, clear)
         r = self.config.robot
         hit_lidar = np.min(true, axis=1) < r.collision_range
@@ -199,9 +224,9 @@ class BatchSimulator:
         collided = {"lidar": hit_lidar, "body": hit_body, "either": hit_lidar | hit_body}[
             r.collision
         ]
-        return SimStep(
-            pose=self.pose.copy(),
-            odom=self.odom.copy(),
+        step = SimStep(
+            pose=pose.copy(),
+            odom=(self.odom if idx is None else self.odom[idx]).copy(),
             odom_delta=delta,
             odom_cov=cov,
             lidar=ranges,
@@ -213,3 +238,6 @@ class BatchSimulator:
             collision_body=hit_body,
             clearance=clear,
         )
+        if idx is None:
+            self._last = step
+        return step
