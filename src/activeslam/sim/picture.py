@@ -101,7 +101,7 @@ def render_world_picture(
     step = sim.reset(start[None])
     fig, (ax, axd) = plt.subplots(1, 2, figsize=(11, 5.5), gridspec_kw={"width_ratios": [2.2, 1]})
     draw_world(ax, world)
-    for sx, sy, syaw in world.spawns[1:]:
+    for sx, sy, _syaw in world.spawns[1:]:
         ax.plot(sx, sy, "x", color="tab:purple", ms=6)
     draw_robot(ax, step, sim)
     ax.set_title(f"{world.name}: robot at ({start[0]:.2f}, {start[1]:.2f}, {start[2]:.2f} rad)")
