@@ -1,0 +1,81 @@
+"""The report: thesis-format tables (MD, CSV, HTML), figures, several seeds, the CLI."""
+
+import csv
+import json
+
+import pytest
+
+from activeslam.cli import main
+from activeslam.report.build import build_report
+from activeslam.report.tables import THESIS_ROWS
+from activeslam.robustness import EvalConfig, evaluate
+
+TINY = dict(epochs=2, epoch_steps=10, robots=2)
+
+
+@pytest.fixture(scope="module")
+def runs(tiny_checkpoints, tmp_path_factory):
+    root = tmp_path_factory.mktemp("evals")
+    dirs = []
+    for agent in ("bayes", "det"):
+        for seed in (0, 1):
+            d = root / f"{agent}_gaussian_{seed}"
+            evaluate(tiny_checkpoints[agent],
+                     EvalConfig(noise="gaussian", levels=(0.1, 0.5), seed=seed, **TINY), d)  # fmt: skip
+            dirs.append(d)
+        d = root / f"{agent}_fgsm"
+        evaluate(tiny_checkpoints[agent], EvalConfig(noise="fgsm", levels=(0.05,), **TINY), d)
+        dirs.append(d)
+    d = root / "forward"
+    evaluate("forward", EvalConfig(noise="none", **TINY), d)
+    dirs.append(d)
+    return dirs
+
+
+def _table_rows(md: str, heading: str) -> dict[str, list[str]]:
+    block = md.split(heading, 1)[1].split("\n## ", 1)[0]
+    rows = {}
+    for line in block.splitlines():
+        if line.startswith("| ") and not line.startswith("| |"):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            rows[cells[0]] = cells[1:]
+        elif line.startswith("| |"):
+            rows["header"] = [c.strip() for c in line.strip("|").split("|")][1:]
+    return rows
+
+
+def test_report_tables_in_thesis_format(runs, tmp_path):
+    page = build_report(runs, tmp_path)
+    md = (tmp_path / "report.md").read_text()
+    html = page.read_text()
+    gauss = _table_rows(md, "Gaussian noise (thesis Table 4.1)")
+    assert gauss["header"] == ["clean", "gaussian:0.1", "gaussian:0.5"]
+    assert list(gauss)[1 : 1 + len(THESIS_ROWS)] == list(THESIS_ROWS)
+    # two seeds: mean ± CI half-width
+    assert "±" in gauss["(Bay)Avg"][1] and "±" in gauss["(DET)Avg"][2]
+    assert gauss["(forward)Avg"][0] == gauss["(forward)Avg"][2] != "-"
+    fgsm = _table_rows(md, "FGSM attacks (thesis Table 4.2)")
+    assert fgsm["header"] == ["clean", "fgsm:0.05"] and "[" in fgsm["(Bay)Avg"][1]  # one seed: CI
+    for row in THESIS_ROWS:
+        assert f"<th>{row}</th>" in html
+    assert html.count("data:image/png;base64,") >= 4 and "<img" in html
+    with open(tmp_path / "tables" / "gaussian.csv") as fh:
+        got = list(csv.DictReader(fh))
+    bay = [r for r in got if r["row"] == "(Bay)Avg" and r["level"] == "gaussian:0.5"]
+    assert bay and bay[0]["n_seeds"] == "2"
+    meta = json.loads((tmp_path / "metrics.json").read_text())
+    figs = set(meta["figures"])
+    for name in ("fig4_3_gaussian_per_agent", "fig4_4_gaussian_both", "fig4_5_fgsm_per_agent",
+                 "fig4_7_variance_vs_snr", "fig4_8_reward_vs_snr", "trajectory_bayes_gaussian"):  # fmt: skip
+        assert f"figures/{name}.png" in figs
+        assert (tmp_path / "figures" / f"{name}.svg").exists()
+
+
+def test_report_training_curves_and_cli(runs, tiny_checkpoints, tmp_path):
+    from pathlib import Path
+
+    train_dir = Path(tiny_checkpoints["bayes"]).parent
+    assert main(["report", str(runs[0]), str(train_dir), "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "figures" / "fig4_1_training.png").exists()
+    assert (tmp_path / "report.html").exists() and (tmp_path / "report.md").exists()
+    assert main(["report", str(tmp_path / "nothing"), "--out", str(tmp_path / "r")]) == 2
