@@ -82,7 +82,7 @@ class DemoSweep:
     workers: int
 
 
-FULL = DemoSweep((0.1, 0.3, 0.5), (0.01, 0.05, 0.2), 4, 250, 4, 3000, 2)
+FULL = DemoSweep((0.1, 0.3, 0.5), (0.01, 0.05, 0.2), 4, 200, 4, 2500, 2)
 QUICK = DemoSweep((0.5,), (0.2,), 2, 30, 2, 128, 1)
 
 
