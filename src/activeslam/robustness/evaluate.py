@@ -405,9 +405,10 @@ def evaluate(
                         "calibrated_on": clean["label"] + " (even epochs)",
                         "held_out": clean["label"] + " (odd epochs)"}  # fmt: skip
         for s, r in zip(summaries, results, strict=True):
-            s["monitor"] = monitor.assess(held, r["frame_variance"]) if r is not clean else None
-            if r["noise"] == "none":
-                s["monitor"] = monitor.assess(held, held)
+            # the clean level against its own held-out frames: AUROC 0.5, detection = false alarms
+            s["monitor"] = monitor.assess(
+                held, held if r["noise"] == "none" else r["frame_variance"]
+            )
     metrics = {
         "kind": "activeslam-evaluate",
         "agent": kind if kind != "baseline" else checkpoint,
