@@ -16,6 +16,8 @@ def test_help_on_every_command(capsys):
         ["world", "render", "--help"],
         ["explore", "--help"],
         ["demo", "--help"],
+        ["evaluate", "--help"],
+        ["report", "--help"],
     ):
         with pytest.raises(SystemExit) as exc:
             main(argv)
@@ -71,3 +73,7 @@ def test_demo_quick(tmp_path):
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["world"] == "circuit2" and metrics["random_walk"]["steps"] == 60
     assert (tmp_path / "random_walk.gif").exists() and (tmp_path / "world.png").exists()
+    assert metrics["report"] == "report/report.html"
+    assert (tmp_path / "report" / "report.html").exists() and (
+        tmp_path / "report" / "report.md"
+    ).exists()
