@@ -3,7 +3,7 @@
 import pytest
 import torch
 import torch.nn.functional as F
-from _mc import Z, mean_zscores, random_spd, var_zscores
+from _vdp_mc import Z, mean_zscores, random_spd, var_zscores
 
 from activeslam.vdp import (
     VDPELU,

@@ -2,7 +2,7 @@
 
 import pytest
 import torch
-from _mc import random_spd
+from _vdp_mc import random_spd
 from torch.func import functional_call
 
 from activeslam.vdp import (

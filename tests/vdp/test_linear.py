@@ -3,7 +3,7 @@
 import pytest
 import torch
 import torch.nn.functional as F
-from _mc import Z, cov_zscores, mean_zscores, random_spd, sample_gaussian
+from _vdp_mc import Z, cov_zscores, mean_zscores, random_spd, sample_gaussian
 
 from activeslam.vdp import Gaussian, VDPLinear
 

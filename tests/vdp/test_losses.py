@@ -5,7 +5,7 @@ import math
 import pytest
 import torch
 import torch.nn.functional as F
-from _mc import Z, random_spd
+from _vdp_mc import Z, random_spd
 
 from activeslam.vdp import (
     Gaussian,
