@@ -96,3 +96,17 @@ def test_checkpoint_round_trip_and_architecture_mismatch(tmp_path):
         load_checkpoint(tmp_path / "ck")
     with pytest.raises(CheckpointError, match="not a checkpoint"):
         load_checkpoint(tmp_path / "nothing")
+
+
+def test_frozen_batch_norm_makes_train_and_eval_modes_agree_without_dropout():
+    from activeslam.agents.config import NetworkConfig
+
+    torch.manual_seed(0)
+    obs = torch.rand(8, 1, 32, 32) * 3
+    actor = Actor("det", NetworkConfig(batch_norm="frozen", dropout=0.0))
+    actor.train()
+    train_mode = actor(obs).mean
+    actor.eval()
+    assert torch.allclose(train_mode, actor(obs).mean)
+    batch = Actor("det", NetworkConfig(batch_norm="batch", dropout=0.0)).train()
+    assert not torch.allclose(batch(obs).mean, batch.eval()(obs).mean)

@@ -26,6 +26,13 @@ class NetworkConfig:
     """Critic: ``det`` (the public code's deterministic CNN) or ``vdp`` (Bayesian, its mean is V)."""
     dropout: float = 0.2
     """Dropout rate in actor and critic (thesis code)."""
+    batch_norm: str = "frozen"
+    """Actor batch norm: ``frozen`` (always normalise with the fixed running statistics,
+    i.e. a learned affine map; default) or ``batch`` (thesis code: batch statistics in
+    training). With ``batch``, the statistics of a batch of robots that see similar
+    frames make the training-mode policy differ from the evaluation-mode one: on a
+    100k-step DET checkpoint the greedy actions of the two modes agreed on 44% of
+    frames only (see docs/agents.md)."""
     rho_init: float = -6.9
     """Initial rho of the weight posteriors, sigma^2 = softplus(rho) (thesis code)."""
     prior_var: float = 1.0
@@ -34,6 +41,8 @@ class NetworkConfig:
     def __post_init__(self) -> None:
         if self.actor not in ("thesis-code", "thesis-text"):
             raise ConfigError(f"network.actor: {self.actor!r} is not thesis-code or thesis-text")
+        if self.batch_norm not in ("frozen", "batch"):
+            raise ConfigError(f"network.batch_norm: {self.batch_norm!r} is not frozen or batch")
         if self.critic not in ("det", "vdp"):
             raise ConfigError(f"network.critic: {self.critic!r} is not det or vdp")
 

@@ -63,6 +63,15 @@ class Actor(nn.Module):
         self.n_actions = n_actions
         self.net = build_actor(self.network_config, kind == "bayes", n_actions)
 
+    def train(self, mode: bool = True) -> Actor:
+        """Train/eval mode; with ``batch_norm: frozen`` batch norm always stays in eval mode."""
+        super().train(mode)
+        if self.network_config.batch_norm == "frozen":
+            for m in self.modules():
+                if isinstance(m, nn.modules.batchnorm._BatchNorm):
+                    m.eval()
+        return self
+
     @property
     def bayesian(self) -> bool:
         return self.kind == "bayes"
