@@ -26,13 +26,11 @@ class NetworkConfig:
     """Critic: ``det`` (the public code's deterministic CNN) or ``vdp`` (Bayesian, its mean is V)."""
     dropout: float = 0.2
     """Dropout rate in actor and critic (thesis code)."""
-    batch_norm: str = "frozen"
-    """Actor batch norm: ``frozen`` (always normalise with the fixed running statistics,
-    i.e. a learned affine map; default) or ``batch`` (thesis code: batch statistics in
-    training). With ``batch``, the statistics of a batch of robots that see similar
-    frames make the training-mode policy differ from the evaluation-mode one: on a
-    100k-step DET checkpoint the greedy actions of the two modes agreed on 44% of
-    frames only (see docs/agents.md)."""
+    batch_norm: str = "batch"
+    """Actor batch norm: ``batch`` (thesis code: batch statistics while training, running
+    statistics in evaluation) or ``frozen`` (always the fixed running statistics: a
+    learned affine map). Measured: with ``frozen`` the DET policy's softmax saturated to
+    "always forward" within 30k steps (entropy 0, no gradient); see docs/agents.md."""
     rho_init: float = -6.9
     """Initial rho of the weight posteriors, sigma^2 = softplus(rho) (thesis code)."""
     prior_var: float = 1.0
@@ -84,11 +82,13 @@ class A2CConfig:
     """Actor learning rate with ``optimizer: adam``."""
     critic_lr: float = 1e-3
     """Critic Adam learning rate (thesis code)."""
-    rollout_graph: bool = True
-    """Keep the autograd graph of the rollout's actor forward passes (train mode) and
-    backpropagate through them at the update, instead of a second forward over the
-    batch: the loss is then exactly that of the distribution the actions were drawn
-    from, and each sample costs one forward less. Needs ``n_envs >= 2`` (batch norm)."""
+    rollout_graph: bool = False
+    """Act with the training-mode network and backpropagate through the rollout's own
+    forward passes (one forward per sample less). Off by default: with batch norm the
+    rollout batch is the N robots at one instant, whose statistics differ from the
+    running ones, so the acting policy differs from the evaluated one (greedy actions
+    of the two agreed on 44% of frames on a 100k-step DET checkpoint). Off: act in
+    eval mode, recompute the batch in train mode at the update."""
     variance_threshold: float = 0.3
     """tau of the uncertainty-aware override (thesis code), used by ``act(mode="override")``."""
 
