@@ -110,3 +110,22 @@ def test_frozen_batch_norm_makes_train_and_eval_modes_agree_without_dropout():
     assert torch.allclose(train_mode, actor(obs).mean)
     batch = Actor("det", NetworkConfig(batch_norm="batch", dropout=0.0)).train()
     assert not torch.allclose(batch(obs).mean, batch.eval()(obs).mean)
+
+
+def test_running_batch_norm_is_the_same_function_in_train_and_eval():
+    from activeslam.agents.config import NetworkConfig
+
+    torch.manual_seed(0)
+    obs = torch.rand(8, 1, 32, 32) * 3
+    actor = Actor("bayes", NetworkConfig(batch_norm="running", dropout=0.0))
+    bn = actor._bn[0]
+    before = bn.running_mean.clone()
+    actor.train()
+    out_train = actor(obs)
+    assert not torch.equal(bn.running_mean, before)  # statistics were folded in
+    actor.eval()
+    out_eval = actor(obs)  # eval does not update them: same stats as the train pass saw after
+    after = bn.running_mean.clone()
+    actor(obs)
+    assert torch.equal(bn.running_mean, after)
+    assert out_train.mean.shape == out_eval.mean.shape

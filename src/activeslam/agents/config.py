@@ -28,7 +28,9 @@ class NetworkConfig:
     """Dropout rate in actor and critic (thesis code)."""
     batch_norm: str = "batch"
     """Actor batch norm: ``batch`` (thesis code: batch statistics while training, running
-    statistics in evaluation) or ``frozen`` (always the fixed running statistics: a
+    statistics in evaluation), ``running`` (training updates the running statistics from
+    each batch but always normalises with them, so training and evaluation compute the
+    same function) or ``frozen`` (always the fixed running statistics: a
     learned affine map). Measured: with ``frozen`` the DET policy's softmax saturated to
     "always forward" within 30k steps (entropy 0, no gradient); see docs/agents.md."""
     rho_init: float = -6.9
@@ -39,8 +41,10 @@ class NetworkConfig:
     def __post_init__(self) -> None:
         if self.actor not in ("thesis-code", "thesis-text"):
             raise ConfigError(f"network.actor: {self.actor!r} is not thesis-code or thesis-text")
-        if self.batch_norm not in ("frozen", "batch"):
-            raise ConfigError(f"network.batch_norm: {self.batch_norm!r} is not frozen or batch")
+        if self.batch_norm not in ("frozen", "batch", "running"):
+            raise ConfigError(
+                f"network.batch_norm: {self.batch_norm!r} is not batch, running or frozen"
+            )
         if self.critic not in ("det", "vdp"):
             raise ConfigError(f"network.critic: {self.critic!r} is not det or vdp")
 

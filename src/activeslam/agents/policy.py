@@ -62,14 +62,33 @@ class Actor(nn.Module):
         self.network_config = network or NetworkConfig()
         self.n_actions = n_actions
         self.net = build_actor(self.network_config, kind == "bayes", n_actions)
+        self._bn = [m for m in self.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
+        if self.network_config.batch_norm == "running":
+            for m in self._bn:
+                m.register_forward_pre_hook(self._update_running_stats)
+
+    def _update_running_stats(self, module: nn.Module, inputs) -> None:
+        """``batch_norm: running``: in training, fold the batch's statistics into the running
+        ones (no gradient), then normalise with the running ones, as in evaluation."""
+        if not self.training:
+            return
+        x = inputs[0]
+        mean = x.mean if isinstance(x, Gaussian) else x
+        with torch.no_grad():
+            batch_mean = mean.mean(dim=(0, 2, 3))
+            batch_var = mean.var(dim=(0, 2, 3), unbiased=True)
+            mom = module.momentum if module.momentum is not None else 0.1
+            module.running_mean.mul_(1 - mom).add_(mom * batch_mean)
+            module.running_var.mul_(1 - mom).add_(mom * batch_var)
+            module.num_batches_tracked += 1
 
     def train(self, mode: bool = True) -> Actor:
-        """Train/eval mode; with ``batch_norm: frozen`` batch norm always stays in eval mode."""
+        """Train/eval mode; with ``batch_norm`` ``frozen`` or ``running``, batch norm always
+        normalises with its running statistics (the same function in training and evaluation)."""
         super().train(mode)
-        if self.network_config.batch_norm == "frozen":
-            for m in self.modules():
-                if isinstance(m, nn.modules.batchnorm._BatchNorm):
-                    m.eval()
+        if self.network_config.batch_norm in ("frozen", "running"):
+            for m in self._bn:
+                m.eval()
         return self
 
     @property
