@@ -129,3 +129,11 @@ def test_train_cli_and_loading_into_the_other_architecture(tmp_path):
 def test_config_errors():
     with pytest.raises(Exception, match="agent"):
         TrainConfig(agent="bayesian")
+
+
+def test_resume_with_a_larger_budget_extends_the_run(tmp_path):
+    train(_cfg(steps=48), tmp_path / "x")
+    more = train(_cfg(steps=96), tmp_path / "x", resume=True)
+    assert more["steps"] == 96 and more["epochs"] == 2
+    steps = [r["step"] for r in _rows(tmp_path / "x")]
+    assert steps == sorted(steps) and len(steps) == len(set(steps))

@@ -380,8 +380,13 @@ class A2CTrainer:
     def _restore(self, directory: Path) -> None:
         parts, meta = load_checkpoint(directory)
         saved = from_dict(TrainConfig, meta["config"], where=f"{directory}/meta.json:config")
-        if to_dict(saved) != to_dict(self.config):
-            diff = [k for k, v in to_dict(saved).items() if to_dict(self.config).get(k) != v]
+        # A resumed run may extend the budget or change how it reports; nothing else.
+        free = {"steps", "progress", "tensorboard", "threads"}
+        old, new = to_dict(saved), to_dict(self.config)
+        if {k: v for k, v in old.items() if k not in free} != {
+            k: v for k, v in new.items() if k not in free
+        }:
+            diff = [k for k, v in old.items() if k not in free and new.get(k) != v]
             raise ConfigError(
                 f"{directory}: cannot resume: the run's config differs from the checkpoint's in {diff}"
             )
