@@ -135,5 +135,6 @@ def test_resume_with_a_larger_budget_extends_the_run(tmp_path):
     train(_cfg(steps=48), tmp_path / "x")
     more = train(_cfg(steps=96), tmp_path / "x", resume=True)
     assert more["steps"] == 96 and more["epochs"] == 2
-    steps = [r["step"] for r in _rows(tmp_path / "x")]
-    assert steps == sorted(steps) and len(steps) == len(set(steps))
+    train(_cfg(steps=96), tmp_path / "y")
+    keys = [(r["step"], "epoch" in r) for r in _rows(tmp_path / "x")]
+    assert keys == [(r["step"], "epoch" in r) for r in _rows(tmp_path / "y")]  # no lost/duplicated rows
