@@ -26,11 +26,12 @@ class NetworkConfig:
     """Critic: ``det`` (the public code's deterministic CNN) or ``vdp`` (Bayesian, its mean is V)."""
     dropout: float = 0.2
     """Dropout rate in actor and critic (thesis code)."""
-    batch_norm: str = "batch"
-    """Actor batch norm: ``batch`` (thesis code: batch statistics while training, running
-    statistics in evaluation), ``running`` (training updates the running statistics from
-    each batch but always normalises with them, so training and evaluation compute the
-    same function) or ``frozen`` (always the fixed running statistics: a
+    batch_norm: str = "running"
+    """Actor batch norm: ``running`` (default: training folds each batch's statistics into
+    the running ones but always normalises with the running ones, so training and
+    evaluation compute the same function), ``batch`` (thesis code: batch statistics while
+    training, running statistics in evaluation; measured: the two modes' greedy actions
+    agreed on 44-75% of frames and the greedy DET policy stayed below forward-only) or ``frozen`` (always the fixed running statistics: a
     learned affine map). Measured: with ``frozen`` the DET policy's softmax saturated to
     "always forward" within 30k steps (entropy 0, no gradient); see docs/agents.md."""
     rho_init: float = -6.9
