@@ -27,8 +27,13 @@ def main() -> None:
     result = {"benchmark": "train", "steps": steps, "threads": args.threads, "n_envs": args.n_envs}
     for agent in ("det", "bayes"):
         cfg = preset(
-            "thesis", agent=agent, steps=steps, epoch_steps=max(16, steps // args.n_envs),
-            progress=False, tensorboard=False, threads=args.threads,
+            "thesis",
+            agent=agent,
+            steps=steps,
+            epoch_steps=max(16, steps // args.n_envs),
+            progress=False,
+            tensorboard=False,
+            threads=args.threads,
             a2c=A2CConfig(n_envs=args.n_envs),
         )
         with tempfile.TemporaryDirectory() as tmp:

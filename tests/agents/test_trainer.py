@@ -137,4 +137,6 @@ def test_resume_with_a_larger_budget_extends_the_run(tmp_path):
     assert more["steps"] == 96 and more["epochs"] == 2
     train(_cfg(steps=96), tmp_path / "y")
     keys = [(r["step"], "epoch" in r) for r in _rows(tmp_path / "x")]
-    assert keys == [(r["step"], "epoch" in r) for r in _rows(tmp_path / "y")]  # no lost/duplicated rows
+    assert keys == [
+        (r["step"], "epoch" in r) for r in _rows(tmp_path / "y")
+    ]  # no lost/duplicated rows

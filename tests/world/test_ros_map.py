@@ -49,7 +49,7 @@ def test_negate_flips_meaning(tmp_path):
 def test_image_row_zero_is_top(tmp_path):
     data = np.zeros((4, 5), dtype=np.int8)
     data[0, 0] = 100  # bottom-left cell (row 0 = bottom in OccupancyMap)
-    path = write_map(OccupancyMap(data, 0.05), tmp_path / "o.yaml")
+    write_map(OccupancyMap(data, 0.05), tmp_path / "o.yaml")
     from PIL import Image
 
     img = np.asarray(Image.open(tmp_path / "o.pgm"))

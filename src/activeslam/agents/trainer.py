@@ -219,7 +219,9 @@ class A2CTrainer:
                 if keep_graph:
                     pred = self.actor(obs_t)
                     preds.append(pred)
-                    choice = self.actor.choose(pred, "sample", self.generator, a2c.variance_threshold)
+                    choice = self.actor.choose(
+                        pred, "sample", self.generator, a2c.variance_threshold
+                    )
                 else:
                     choice = self.actor.act(obs_t, "sample", self.generator, a2c.variance_threshold)
                 actions = choice.actions.numpy()
