@@ -129,3 +129,22 @@ def test_running_batch_norm_is_the_same_function_in_train_and_eval():
     actor(obs)
     assert torch.equal(bn.running_mean, after)
     assert out_train.mean.shape == out_eval.mean.shape
+
+
+def test_export_policy_keeps_the_actor_only(tmp_path):
+    from activeslam.agents import TrainConfig, load_actor
+    from activeslam.agents.checkpoint import export_policy
+    from activeslam.config import to_dict
+
+    torch.manual_seed(0)
+    actor = Actor("det")
+    meta = {"kind": "activeslam-a2c", "agent": "det", "step": 3,
+            "config": to_dict(TrainConfig(agent="det"))}  # fmt: skip
+    parts = {"actor": actor.state_dict(), "actor_opt": {"0.x": torch.ones(3)}}
+    save_checkpoint(tmp_path / "ck", parts, meta)
+    export_policy(tmp_path / "ck", tmp_path / "slim", {"command": "activeslam train ..."})
+    parts, slim = load_checkpoint(tmp_path / "slim")
+    assert set(parts) == {"actor"} and slim["provenance"]["command"].startswith("activeslam")
+    loaded = load_actor(tmp_path / "slim")
+    for k, v in actor.state_dict().items():
+        assert torch.equal(v, loaded.state_dict()[k])

@@ -133,4 +133,17 @@ def load_state_checked(module: torch.nn.Module, state: dict[str, torch.Tensor], 
     module.load_state_dict(state)
 
 
-__all__ += ["load_state_checked"]
+def export_policy(checkpoint: str | Path, out: str | Path, provenance: dict[str, Any]) -> Path:
+    """Copy a training checkpoint's actor and critic (no optimiser or RNG state) to ``out``.
+
+    ``provenance`` (e.g. the exact command and seed that trained it, its evaluation) is
+    stored in ``meta.json`` under ``provenance``. The result loads with ``load_actor``.
+    """
+    parts, meta = load_checkpoint(checkpoint)
+    keep = {k: parts[k] for k in ("actor", "critic") if k in parts}
+    slim = {k: meta[k] for k in ("kind", "agent", "config", "step", "updates", "epoch") if k in meta}
+    slim["provenance"] = provenance
+    return save_checkpoint(out, keep, slim)
+
+
+__all__ += ["load_state_checked", "export_policy"]
