@@ -1,0 +1,9 @@
+threads: 1
+tensorboard: false
+network:
+  batch_norm: running
+a2c:
+  optimizer: adam
+  adam_lr: 0.0003
+  normalize_advantages: true
+  rollout_graph: false
