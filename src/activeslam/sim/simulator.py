@@ -174,11 +174,12 @@ class BatchSimulator:
         w = np.clip(cmd[:, 1], -r.max_w, r.max_w)
         new_pose = integrate_unicycle(self.pose, v, w, r.dt)
         # Body-overlap check at the new pose: blocked moves leave the robot in place.
-        gx, gy = self.world.world_to_grid(new_pose[:, 0], new_pose[:, 1])
-        clear = np.empty(self.n)
-        body_clearance(self._occupied, self.world.resolution, gx, gy, r.body_radius, clear)
+        # One clearance query serves both the check and the reported clearance.
+        clear = self._clearance(new_pose)
         blocked = clear < r.body_radius
-        new_pose[blocked] = self.pose[blocked]
+        if blocked.any():
+            new_pose[blocked] = self.pose[blocked]
+            clear[blocked] = self._clearance(new_pose[blocked])
         # Odometry: the motion model's noise on the true increment (table 5.6).
         rot1, trans, rot2 = decompose(self.pose, new_pose)
         v1, vt, v2 = motion_variances(rot1, trans, rot2, self.config.odometry)
@@ -190,17 +191,29 @@ class BatchSimulator:
         self.odom = compose_increment(self.odom, n_rot1, n_trans, n_rot2)
         cov = increment_covariance(n_rot1, n_trans, n_rot2, self.config.odometry)
         self.pose = new_pose
-        return self._sense(delta, cov, blocked)
+        return self._sense(delta, cov, blocked, clear=clear)
 
     # ---------------------------------------------------------------- sensing
+    def _clearance(self, poses: np.ndarray) -> np.ndarray:
+        """Distance [m] from each pose to the nearest obstacle, capped at max(1 m, radius)."""
+        cap = max(self.CLEARANCE_CAP, self.config.robot.body_radius)
+        gx, gy = self.world.world_to_grid(poses[:, 0], poses[:, 1])
+        out = np.empty(poses.shape[0])
+        body_clearance(self._occupied, self.world.resolution, gx, gy, cap, out)
+        return out
+
     def _sense(
-        self, delta: np.ndarray, cov: np.ndarray, blocked: np.ndarray, idx: np.ndarray | None = None
+        self,
+        delta: np.ndarray,
+        cov: np.ndarray,
+        blocked: np.ndarray,
+        idx: np.ndarray | None = None,
+        clear: np.ndarray | None = None,
     ) -> SimStep:
         """Sense robots ``idx`` (default all); every robot draws from its own generator."""
         w = self.world
         pose = self.pose if idx is None else self.pose[idx]
         rngs = self.rngs if idx is None else [self.rngs[i] for i in idx]
-        n = pose.shape[0]
         gx, gy = w.world_to_grid(pose[:, 0], pose[:, 1])
         gyaw = pose[:, 2] - w.origin[2]
         grid_poses = np.stack([gx, gy, gyaw], axis=1)
@@ -216,8 +229,8 @@ class BatchSimulator:
             if cam.noise_coeff > 0:
                 noise = np.stack([rng.standard_normal((cam.height, cam.width)) for rng in rngs])
                 depth = self.camera.add_noise(depth, noise[:, None])
-        clear = np.empty(n)
-        body_clearance(self._occupied, w.resolution, gx, gy, self.CLEARANCE_CAP, clear)
+        if clear is None:
+            clear = self._clearance(pose)
         r = self.config.robot
         hit_lidar = np.min(true, axis=1) < r.collision_range
         hit_body = blocked | (clear < r.body_radius)
