@@ -42,15 +42,11 @@ def _train(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from activeslam.agents import preset, train
-    from activeslam.config import load_yaml, replace_from_dict, to_dict
+    from activeslam.config import update_from_yaml
 
     cfg = preset(args.preset)
-    if args.config:
-        from activeslam.agents.config import TrainConfig
-
-        cfg = replace_from_dict(
-            cfg, to_dict(load_yaml(TrainConfig, args.config)), where=args.config
-        )
+    if args.config:  # the file's keys override the preset; unstated keys keep the preset's
+        cfg = update_from_yaml(cfg, args.config)
     overrides = {"agent": args.agent, "world": args.world, "steps": args.steps, "seed": args.seed}
     cfg = replace(cfg, **{k: v for k, v in overrides.items() if v is not None})
     if args.no_progress:

@@ -22,7 +22,15 @@ from activeslam.errors import ConfigError
 
 T = TypeVar("T")
 
-__all__ = ["from_dict", "to_dict", "load_yaml", "save_yaml", "replace_from_dict"]
+__all__ = [
+    "from_dict",
+    "to_dict",
+    "read_yaml",
+    "load_yaml",
+    "update_from_yaml",
+    "save_yaml",
+    "replace_from_dict",
+]
 
 
 def to_dict(config: Any) -> dict[str, Any]:
@@ -158,8 +166,8 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
     return value
 
 
-def load_yaml(cls: type[T], path: str | Path) -> T:
-    """Read dataclass ``cls`` from a YAML file; errors name the file and field."""
+def read_yaml(path: str | Path) -> dict[str, Any]:
+    """The mapping in a YAML file (empty file: {}); errors name the file."""
     path = Path(path)
     try:
         text = path.read_text()
@@ -169,7 +177,21 @@ def load_yaml(cls: type[T], path: str | Path) -> T:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: invalid YAML ({exc})") from exc
-    return from_dict(cls, data, where=str(path))
+    if data is None:
+        return {}
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{path}: expected a mapping of config keys, got {type(data).__name__}")
+    return dict(data)
+
+
+def load_yaml(cls: type[T], path: str | Path) -> T:
+    """Read dataclass ``cls`` from a YAML file; errors name the file and field."""
+    return from_dict(cls, read_yaml(path), where=str(path))
+
+
+def update_from_yaml(config: T, path: str | Path) -> T:
+    """``config`` with only the keys the YAML file states replaced (checked, nested)."""
+    return replace_from_dict(config, read_yaml(path), where=str(path))
 
 
 def save_yaml(config: Any, path: str | Path) -> None:

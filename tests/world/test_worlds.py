@@ -89,3 +89,18 @@ def test_config_rejects_unknown_and_ill_typed_keys():
         from_dict(ProceduralConfig, {"width": "wide"})
     cfg = from_dict(ProceduralConfig, {"width": 12, "n_spawns": 2})
     assert cfg.width == 12.0 and cfg.n_spawns == 2
+
+
+def test_update_from_yaml_keeps_unstated_keys(tmp_path):
+    from dataclasses import replace
+
+    from activeslam.config import update_from_yaml
+
+    base = replace(ProceduralConfig(), width=20.0, n_spawns=7)
+    path = tmp_path / "p.yaml"
+    path.write_text("n_spawns: 2\n")
+    cfg = update_from_yaml(base, path)
+    assert cfg.n_spawns == 2 and cfg.width == 20.0  # width keeps the base's, not the default
+    path.write_text("[1, 2]\n")
+    with pytest.raises(ConfigError, match="p.yaml"):
+        update_from_yaml(base, path)
