@@ -124,11 +124,11 @@ def test_running_batch_norm_is_the_same_function_in_train_and_eval():
     out_train = actor(obs)
     assert not torch.equal(bn.running_mean, before)  # statistics were folded in
     actor.eval()
-    out_eval = actor(obs)  # eval does not update them: same stats as the train pass saw after
     after = bn.running_mean.clone()
-    actor(obs)
-    assert torch.equal(bn.running_mean, after)
-    assert out_train.mean.shape == out_eval.mean.shape
+    out_eval = actor(obs)  # eval normalises with the statistics the train pass folded in
+    assert torch.equal(bn.running_mean, after)  # and does not update them
+    assert torch.allclose(out_train.mean, out_eval.mean, atol=1e-6)
+    assert torch.allclose(out_train.cov, out_eval.cov, rtol=1e-5, atol=1e-9)
 
 
 def test_export_policy_keeps_the_actor_only(tmp_path):

@@ -71,10 +71,7 @@ def save_checkpoint(
         for part, state in parts.items()
         for name, t in state.items()
     }
-    fingerprints = {
-        part: architecture_fingerprint({k: v for k, v in state.items()})
-        for part, state in parts.items()
-    }
+    fingerprints = {part: architecture_fingerprint(state) for part, state in parts.items()}
     full_meta = {"format": FORMAT, "versions": versions(), "fingerprints": fingerprints, **meta}
     _atomic_write_bytes(directory / MODEL_FILE, lambda p: save_file(flat, str(p)))
     text = json.dumps(full_meta, indent=2, default=_json_default)
@@ -141,7 +138,9 @@ def export_policy(checkpoint: str | Path, out: str | Path, provenance: dict[str,
     """
     parts, meta = load_checkpoint(checkpoint)
     keep = {k: parts[k] for k in ("actor", "critic") if k in parts}
-    slim = {k: meta[k] for k in ("kind", "agent", "config", "step", "updates", "epoch") if k in meta}
+    slim = {
+        k: meta[k] for k in ("kind", "agent", "config", "step", "updates", "epoch") if k in meta
+    }
     slim["provenance"] = provenance
     return save_checkpoint(out, keep, slim)
 

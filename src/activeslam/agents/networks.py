@@ -9,7 +9,6 @@ predictive mean is the value) is an option.
 
 from __future__ import annotations
 
-import torch
 from torch import Tensor, nn
 
 from activeslam.agents.config import NetworkConfig
@@ -98,15 +97,3 @@ class VDPCritic(nn.Module):
 def build_critic(config: NetworkConfig) -> nn.Module:
     """The critic selected by ``config.critic``."""
     return ThesisCritic(config.dropout) if config.critic == "det" else VDPCritic(config)
-
-
-def count_parameters(module: nn.Module) -> int:
-    """Number of trainable parameters."""
-    return sum(p.numel() for p in module.parameters() if p.requires_grad)
-
-
-@torch.no_grad()
-def _smoke() -> None:  # pragma: no cover - manual check
-    cfg = NetworkConfig()
-    obs = torch.rand(2, 1, 32, 32)
-    print(build_actor(cfg, True)(obs).mean.shape, build_critic(cfg)(obs).shape)
