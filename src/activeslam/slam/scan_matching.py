@@ -183,94 +183,20 @@ def _nearest(qx, qy, tgt, xmin, ymin, nx, ny, cell, counts, order, max_d2):
 
 
 @nb.njit(cache=True)
-def _icp(src, tgt, nrm, x0, y0, t0, max_iter, max_dist, min_dist, huber, inlier_dist, out_h):
-    xmin, ymin, nx, ny, counts, order = _build_hash(tgt, max_dist)
-    x, y, t = x0, y0, t0
-    thr = max_dist
-    for _ in range(max_iter):
-        c = math.cos(t)
-        s = math.sin(t)
-        h = np.zeros((3, 3))
-        g = np.zeros(3)
-        n_match = 0
-        for i in range(src.shape[0]):
-            px = src[i, 0]
-            py = src[i, 1]
-            qx = c * px - s * py + x
-            qy = s * px + c * py + y
-            j = _nearest(qx, qy, tgt, xmin, ymin, nx, ny, max_dist, counts, order, thr * thr)
-            if j < 0:
-                continue
-            nxv = nrm[j, 0]
-            nyv = nrm[j, 1]
-            r = nxv * (qx - tgt[j, 0]) + nyv * (qy - tgt[j, 1])
-            jj = (nxv, nyv, nxv * (-s * px - c * py) + nyv * (c * px - s * py))
-            ar = abs(r)
-            w = 1.0 if ar <= huber else huber / ar
-            for a in range(3):
-                g[a] += w * jj[a] * r
-                for b in range(3):
-                    h[a, b] += w * jj[a] * jj[b]
-            n_match += 1
-        if n_match < 6:
-            break
-        lam = 1e-6 * (h[0, 0] + h[1, 1] + h[2, 2]) + 1e-9
-        for a in range(3):
-            h[a, a] += lam
-        d = np.linalg.solve(h, -g)
-        x += d[0]
-        y += d[1]
-        t += d[2]
-        converged = abs(d[0]) + abs(d[1]) < 1e-5 and abs(d[2]) < 1e-5
-        if converged and thr <= min_dist:
-            break
-        thr = max(min_dist, thr * 0.7)
-    return _icp_stats(
-        src,
-        tgt,
-        nrm,
-        x,
-        y,
-        t,
-        thr,
-        huber,
-        inlier_dist,
-        out_h,
-        xmin,
-        ymin,
-        nx,
-        ny,
-        max_dist,
-        counts,
-        order,
-    )
-
-
-@nb.njit(cache=True)
-def _icp_stats(
-    src,
-    tgt,
-    nrm,
-    x,
-    y,
-    t,
-    thr,
-    huber,
-    inlier_dist,
-    out_h,
-    xmin,
-    ymin,
-    nx,
-    ny,
-    cell,
-    counts,
-    order,
+def _normal_equations(
+    src, tgt, nrm, x, y, t, thr, huber, inlier_dist, h, g, xmin, ymin, nx, ny, cell, counts, order
 ):
+    """Huber-weighted point-to-line Gauss-Newton terms at pose (x, y, t), into ``h``, ``g``.
+
+    Each source point is matched to its nearest target point within ``thr``; the
+    residual is the distance along the target's normal. Returns (matched, inliers, SSE).
+    """
     c = math.cos(t)
     s = math.sin(t)
     for a in range(3):
+        g[a] = 0.0
         for b in range(3):
-            out_h[a, b] = 0.0
+            h[a, b] = 0.0
     n_match = 0
     n_in = 0
     sse = 0.0
@@ -289,12 +215,46 @@ def _icp_stats(
         ar = abs(r)
         w = 1.0 if ar <= huber else huber / ar
         for a in range(3):
+            g[a] += w * jj[a] * r
             for b in range(3):
-                out_h[a, b] += w * jj[a] * jj[b]
+                h[a, b] += w * jj[a] * jj[b]
         n_match += 1
         if ar < inlier_dist:
             n_in += 1
         sse += r * r
+    return n_match, n_in, sse
+
+
+@nb.njit(cache=True)
+def _icp(src, tgt, nrm, x0, y0, t0, max_iter, max_dist, min_dist, huber, inlier_dist, out_h):
+    xmin, ymin, nx, ny, counts, order = _build_hash(tgt, max_dist)
+    x, y, t = x0, y0, t0
+    thr = max_dist
+    h = np.zeros((3, 3))
+    g = np.zeros(3)
+    for _ in range(max_iter):
+        n_match, _, _ = _normal_equations(
+            src, tgt, nrm, x, y, t, thr, huber, inlier_dist, h, g,
+            xmin, ymin, nx, ny, max_dist, counts, order,
+        )  # fmt: skip
+        if n_match < 6:
+            break
+        lam = 1e-6 * (h[0, 0] + h[1, 1] + h[2, 2]) + 1e-9
+        for a in range(3):
+            h[a, a] += lam
+        d = np.linalg.solve(h, -g)
+        x += d[0]
+        y += d[1]
+        t += d[2]
+        converged = abs(d[0]) + abs(d[1]) < 1e-5 and abs(d[2]) < 1e-5
+        if converged and thr <= min_dist:
+            break
+        thr = max(min_dist, thr * 0.7)
+    # quality and Hessian at the final pose
+    n_match, n_in, sse = _normal_equations(
+        src, tgt, nrm, x, y, t, thr, huber, inlier_dist, out_h, g,
+        xmin, ymin, nx, ny, max_dist, counts, order,
+    )  # fmt: skip
     rmse = math.sqrt(sse / n_match) if n_match > 0 else np.inf
     return x, y, t, n_match, n_in, rmse
 
