@@ -66,6 +66,61 @@ def test_code_objective_matches_formula():
     assert float(thesis.loss) == pytest.approx(float(expect_t), rel=1e-5)
 
 
+def _grads(loss, params):
+    return torch.autograd.grad(loss, params, retain_graph=True, allow_unused=True)
+
+
+def test_mean_path_never_reads_the_weight_variances():
+    torch.manual_seed(3)
+    actor = Actor("bayes")
+    actor.train()
+    pred = actor(torch.rand(4, 1, 32, 32) * 3)
+    rho = actor.variance_parameters()
+    assert rho and all(p.shape[0] > 0 for p in rho)
+    assert len(rho) + len(actor.mean_parameters()) == len(list(actor.parameters()))
+    for g in _grads(pred.mean.sum(), rho):
+        assert g is None or torch.count_nonzero(g) == 0
+
+
+def test_split_objective_keeps_the_nll_gradient_on_the_variances():
+    torch.manual_seed(2)
+    actor = Actor("bayes").double()  # float64: the reference subtracts large terms
+    actor.train()
+    pred = actor(torch.rand(6, 1, 32, 32, dtype=torch.float64) * 3)
+    a = torch.tensor([0, 1, 2, 0, 1, 2])
+    adv = torch.tensor([1.0, -2.0, 0.5, 3.0, 0.0, -1.0], dtype=torch.float64)
+    mask = torch.tensor([1.0, 1, 1, 1, 0, 1], dtype=torch.float64)
+    kw = dict(kl_weight=1e-3, entropy_coef=0.01)
+    code = actor_loss(actor, pred, a, adv, mask, objective="code", **kw)
+    split = actor_loss(actor, pred, a, adv, mask, objective="split", **kw)
+    # the two losses add up to the code objective
+    total = split.loss + split.variance_loss
+    assert float(total) == pytest.approx(float(code.loss), rel=1e-6)
+    rho, means = actor.variance_parameters(), actor.mean_parameters()
+    # variances: split's variance_loss + its KL part == the code objective's gradient
+    for g_code, g_var, g_kl in zip(
+        _grads(code.loss, rho), _grads(split.variance_loss, rho), _grads(split.loss, rho)
+    ):
+        assert torch.allclose(g_code, g_var + g_kl, rtol=1e-8, atol=1e-12)
+    # means: split's main loss is the code objective without its NLL term
+    ref = _grads(code.loss - 0.5 * _nll_term(pred, a, mask), means)
+    for g_split, g_ref in zip(_grads(split.loss, means), ref):
+        if g_ref is None:
+            assert g_split is None or torch.count_nonzero(g_split) == 0
+        else:
+            assert torch.allclose(g_split, g_ref, rtol=1e-6, atol=1e-10)
+
+
+def _nll_term(pred, a, mask):
+    """Masked mean Gaussian NLL, computed here independently of activeslam.vdp."""
+    y = F.one_hot(a, 3).to(pred.mean.dtype)
+    cov = pred.cov + 1e-3 * torch.eye(3, dtype=pred.mean.dtype)
+    d = (y - pred.mean).unsqueeze(-1)
+    nll = 0.5 * (d.transpose(1, 2) @ torch.linalg.inv(cov) @ d).squeeze() + 0.5 * torch.logdet(cov)
+    m = mask.bool()
+    return nll[m].mean()
+
+
 def test_attack_loss_is_nll_for_bayes_and_ce_for_det():
     torch.manual_seed(1)
     obs = torch.rand(4, 1, 32, 32)

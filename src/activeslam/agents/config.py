@@ -62,8 +62,9 @@ class A2CConfig:
     gamma: float = 0.99
     """Discount factor."""
     objective: str = "code"
-    """Bayes actor objective: ``code`` (0.5 (NLL + kl_weight KL) + mean(A CE)) or
-    ``thesis`` (eq 3.3: -mean(A log N(onehot(a); mu, Sigma)) + kl_weight KL)."""
+    """Bayes actor objective: ``code`` (0.5 (NLL + kl_weight KL) + mean(A CE)),
+    ``thesis`` (eq 3.3: -mean(A log N(onehot(a); mu, Sigma)) + kl_weight KL) or ``split``
+    (``code`` with the NLL training the weight variances only; see agents/objectives.py)."""
     kl_weight: float = 1e-3
     """Weight of the KL term (thesis code)."""
     nll_eps: float = 1e-3
@@ -98,8 +99,8 @@ class A2CConfig:
     """tau of the uncertainty-aware override (thesis code), used by ``act(mode="override")``."""
 
     def __post_init__(self) -> None:
-        if self.objective not in ("code", "thesis"):
-            raise ConfigError(f"a2c.objective: {self.objective!r} is not code or thesis")
+        if self.objective not in ("code", "thesis", "split"):
+            raise ConfigError(f"a2c.objective: {self.objective!r} is not code, thesis or split")
         if self.optimizer not in ("thesis", "adam"):
             raise ConfigError(f"a2c.optimizer: {self.optimizer!r} is not thesis or adam")
         if self.n_envs < 1 or self.n_steps < 1:

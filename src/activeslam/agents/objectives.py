@@ -8,9 +8,16 @@ probabilities, ``a_t`` the taken action, ``A_t`` the advantage (no gradient) and
   + mean_t(A_t CE(a_t, mu_t))``, ``NLL`` averaged over the batch;
 - ``thesis`` (thesis text, eq 3.3): ``-mean_t(A_t log N(onehot(a_t); mu_t, Sigma_t))
   + w KL``: the advantage-weighted ELBO;
+- ``split`` (beyond the thesis): the ``code`` objective with the NLL's gradient kept to
+  the weight *variances* (``rho``): the weight means learn from the policy gradient and
+  the KL alone, the variances from ``0.5 (NLL + w KL)``. Why: on-policy, with
+  ``a ~ mu``, the NLL's gradient through ``mu`` is ``Sigma^-1 (mu - E[onehot(a)]) = 0`` in
+  expectation, pure noise of size ``~1/Sigma`` that swamped the policy gradient
+  (docs/agents.md). The trainer applies ``variance_loss`` to ``Actor.variance_parameters()``
+  only and clips the two parameter groups separately.
 - deterministic actor: ``mean_t(A_t CE(a_t, mu_t))``.
 
-All three subtract ``entropy_coef * H(mu)`` (an entropy bonus, beyond the thesis).
+All subtract ``entropy_coef * H(mu)`` (an entropy bonus, beyond the thesis).
 Masked (autoreset) steps are excluded from every mean.
 """
 
@@ -36,6 +43,8 @@ class ActorLoss:
     nll: float
     kl: float
     entropy: float
+    variance_loss: Tensor | None = None
+    """``split`` only: the loss whose gradient goes to the weight variances alone."""
 
 
 def _masked_mean(x: Tensor, mask: Tensor) -> Tensor:
@@ -61,6 +70,7 @@ def actor_loss(
     ent = _masked_mean(entropy, mask)
     adv = advantages.detach()
     nll_value = kl_value = 0.0
+    variance_loss = None
     if actor.bayesian:
         target = F.one_hot(actions, actor.n_actions).to(pred.mean.dtype)
         nll = gaussian_nll(pred, target, eps=nll_eps, reduction="none")
@@ -71,15 +81,21 @@ def actor_loss(
         elif objective == "thesis":
             policy = _masked_mean(adv * nll, mask)  # -A log N = A * NLL
             loss = policy + kl_weight * kl
+        elif objective == "split":
+            policy = _masked_mean(adv * ce, mask)
+            loss = 0.5 * kl_weight * kl + policy
+            variance_loss = 0.5 * _masked_mean(nll, mask)
         else:
-            raise ValueError(f"objective must be code or thesis, got {objective!r}")
+            raise ValueError(f"objective must be code, thesis or split, got {objective!r}")
         nll_value = float(_masked_mean(nll, mask).detach())
         kl_value = float(kl.detach())
     else:
         policy = _masked_mean(adv * ce, mask)
         loss = policy
     loss = loss - entropy_coef * ent
-    return ActorLoss(loss, float(policy.detach()), nll_value, kl_value, float(ent.detach()))
+    return ActorLoss(
+        loss, float(policy.detach()), nll_value, kl_value, float(ent.detach()), variance_loss
+    )
 
 
 def value_loss(values: Tensor, returns: Tensor, mask: Tensor) -> Tensor:

@@ -99,6 +99,16 @@ class Actor(nn.Module):
         """(B, 1, 32, 32) depth in metres -> Gaussian(mean (B, A), cov (B, A, A) or None)."""
         return self.net(obs)
 
+    def variance_parameters(self) -> list[nn.Parameter]:
+        """The weight posteriors' ``rho`` (and ``bias_rho``): the parameters that shape
+        Sigma only (the mean path never reads them); empty for the deterministic actor."""
+        return [p for name, p in self.named_parameters() if name.rsplit(".", 1)[-1].endswith("rho")]
+
+    def mean_parameters(self) -> list[nn.Parameter]:
+        """Every other parameter (weight and bias means, batch-norm affine)."""
+        ids = {id(p) for p in self.variance_parameters()}
+        return [p for p in self.parameters() if id(p) not in ids]
+
     def kl(self) -> Tensor:
         """KL of the weight posteriors to the prior (sum; 0 for the deterministic actor)."""
         return kl_divergence(self.net)

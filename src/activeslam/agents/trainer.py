@@ -329,8 +329,17 @@ class A2CTrainer:
             g["lr"] = lr
         self.actor_opt.zero_grad(set_to_none=True)
         self.critic_opt.zero_grad(set_to_none=True)
-        (aloss.loss + critic_total).backward()
-        grad_actor = nn.utils.clip_grad_norm_(self.actor.parameters(), a2c.max_grad_norm)
+        if aloss.variance_loss is None:
+            (aloss.loss + critic_total).backward()
+            grad_actor = nn.utils.clip_grad_norm_(self.actor.parameters(), a2c.max_grad_norm)
+        else:  # objective "split": the NLL reaches the weight variances only
+            var_params = self.actor.variance_parameters()
+            var_grads = torch.autograd.grad(aloss.variance_loss, var_params, retain_graph=True)
+            (aloss.loss + critic_total).backward()
+            for p, g in zip(var_params, var_grads):
+                p.grad = g if p.grad is None else p.grad + g
+            grad_actor = nn.utils.clip_grad_norm_(self.actor.mean_parameters(), a2c.max_grad_norm)
+            nn.utils.clip_grad_norm_(var_params, a2c.max_grad_norm)
         grad_critic = nn.utils.clip_grad_norm_(self.critic.parameters(), a2c.max_grad_norm)
         self.actor_opt.step()
         self.critic_opt.step()
