@@ -42,6 +42,15 @@ def main() -> int:
     p.add_argument("--det", default=str(ROOT / "src/activeslam/models/det"))
     p.add_argument("--noises", default="gaussian,fgsm", help="also: pgd, stealth")
     p.add_argument("--no-override", action="store_true")
+    p.add_argument(
+        "--override-noises", default=None,
+        help="noises for the Bayes override runs (default: all of --noises)",
+    )  # fmt: skip
+    p.add_argument(
+        "--train-runs", default="",
+        help="comma-separated training run dirs whose epochs.csv and config.yaml are copied "
+        "to OUT/train/<dir name> for the learning curves (Fig 4.1)",
+    )  # fmt: skip
     p.add_argument("--results", default=str(ROOT / "docs/results"), help="where tables go")
     args = p.parse_args()
     torch.set_num_threads(1)
@@ -55,6 +64,7 @@ def main() -> int:
     out = Path(args.out)
     seeds = [int(s) for s in args.seeds.split(",")]
     common = dict(epochs=args.epochs, epoch_steps=args.epoch_steps, robots=args.robots)
+    override_noises = (args.override_noises or args.noises).split(",")
     jobs = []
     for seed in seeds:
         for noise in args.noises.split(","):
@@ -64,7 +74,7 @@ def main() -> int:
             jobs.append(
                 (args.det, f"det_{noise}_s{seed}", EvalConfig(noise=noise, seed=seed, **common))
             )
-            if not args.no_override:
+            if not args.no_override and noise in override_noises:
                 cfg = EvalConfig(noise=noise, seed=seed, mode="override", threshold=None, **common)
                 jobs.append((args.bayes, f"bayes-override_{noise}_s{seed}", cfg))
         for base in ("random", "forward", "frontier"):
@@ -80,6 +90,11 @@ def main() -> int:
             f"{name}: {m['wall_seconds']:.0f} s (total {time.perf_counter() - t0:.0f} s)",
             flush=True,
         )
+    for run in filter(None, args.train_runs.split(",")):
+        dst = out / "train" / Path(run).name
+        dst.mkdir(parents=True, exist_ok=True)
+        for f in ("epochs.csv", "config.yaml"):
+            shutil.copy(Path(run) / f, dst / f)
     page = build_report([out], out / "report", title="activeslam: thesis protocol")
     results = Path(args.results)
     (results / "tables").mkdir(parents=True, exist_ok=True)
