@@ -1,6 +1,6 @@
 """Benchmark the thesis-code actor, VDP vs deterministic, on CPU with 2 threads.
 
-    python benchmarks/bench_vdp.py [--quick] [--variants conv=grouped,elu=autograd] [--mc-table]
+    python benchmarks/bench_vdp.py [--quick] [--variants fuse=off,conv=grouped,elu=autograd] [--mc-table]
 
 Figures (milliseconds, medians over repeats):
 
@@ -83,8 +83,11 @@ def make_step(net, vdp: bool, batch: int, backward: bool):
 
 
 def apply_variant(net, variant: str) -> None:
-    """Switch an implementation detail: conv=grouped|naive|separate, elu=autograd."""
+    """Switch an implementation detail: conv=grouped|naive|separate, elu=autograd,
+    fuse=off (layer by layer, no fused conv -> ELU -> batch-norm -> pool blocks)."""
     what, _, how = variant.partition("=")
+    if what == "fuse":
+        net.fuse = how != "off"
     for m in net.modules():
         if what == "conv" and isinstance(m, VDPConv2d):
             m._impl = how

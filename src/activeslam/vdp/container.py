@@ -1,9 +1,19 @@
-"""Sequential container for VDP layers."""
+"""Sequential container for VDP layers.
+
+Runs conv -> activation -> batch-norm -> max-pool runs as one fused block
+(:mod:`activeslam.vdp.fused`, same function, less work) unless ``fuse`` is False.
+"""
 
 from __future__ import annotations
 
 from torch import Tensor, nn
 
+from activeslam.vdp.fused import (
+    conv_act_bn_pool,
+    flatten_linear,
+    fusable,
+    fusable_flatten_linear,
+)
 from activeslam.vdp.gaussian import Gaussian, as_gaussian
 from activeslam.vdp.losses import kl_divergence
 
@@ -13,12 +23,30 @@ class VDPSequential(nn.Sequential):
 
     A plain tensor input is a deterministic Gaussian (zero variance). ``kl()`` is
     :func:`activeslam.vdp.kl_divergence` of the container (sum over its layers).
+    ``fuse`` (default True; settable per instance): run each VDPConv2d -> activation ->
+    VDPBatchNorm2d -> VDPMaxPool2d run through :func:`activeslam.vdp.fused.conv_act_bn_pool`
+    and each VDPFlatten(full=True) -> VDPLinear of a diagonal input through
+    :func:`activeslam.vdp.fused.flatten_linear`; False runs every layer on its own (the reference the tests compare against).
     """
+
+    fuse = True
 
     def forward(self, x: Gaussian | Tensor) -> Gaussian:  # type: ignore[override]
         x = as_gaussian(x)
-        for layer in self:
-            x = layer(x)
+        layers = list(self)
+        i = 0
+        while i < len(layers):
+            if self.fuse and i + 4 <= len(layers) and fusable(*layers[i : i + 4]):
+                x = conv_act_bn_pool(*layers[i : i + 4], x)
+                i += 4
+            elif (
+                self.fuse and i + 2 <= len(layers) and fusable_flatten_linear(*layers[i : i + 2], x)
+            ):
+                x = flatten_linear(*layers[i : i + 2], x)
+                i += 2
+            else:
+                x = layers[i](x)
+                i += 1
         return x
 
     def kl(self) -> Tensor:

@@ -1,0 +1,204 @@
+"""Fused blocks (activeslam.vdp.fused) against the layer-by-layer path (fuse=False)."""
+
+import copy
+
+import pytest
+import torch
+import torch.nn.functional as F
+
+from activeslam.vdp import (
+    VDPELU,
+    Gaussian,
+    VDPBatchNorm2d,
+    VDPConv2d,
+    VDPDropout,
+    VDPFlatten,
+    VDPLinear,
+    VDPMaxPool2d,
+    VDPReLU,
+    VDPSequential,
+    VDPSoftmax,
+    VDPTanh,
+    gaussian_nll,
+    kl_divergence,
+    thesis_code_actor,
+)
+from activeslam.vdp import fused as fused_mod
+
+
+def _run(net, x, fuse, train, seed=7):
+    """Outputs, input gradient and parameter gradients of the actor loss, one pass."""
+    net = copy.deepcopy(net)
+    net.fuse = fuse
+    net.train(train)
+    x = x.clone().requires_grad_(True)
+    torch.manual_seed(seed)  # same dropout draws in both paths
+    out = net(x)
+    target = F.one_hot(out.mean.detach().argmax(-1), out.mean.shape[-1]).to(x.dtype)
+    loss = 0.5 * (gaussian_nll(out, target) + 1e-3 * kl_divergence(net))
+    loss.backward()
+    grads = {n: p.grad for n, p in net.named_parameters()}
+    buffers = {n: b.clone() for n, b in net.named_buffers()}
+    return out, x.grad, grads, buffers
+
+
+def _assert_same(a, b, rtol=1e-5):
+    out_a, gx_a, g_a, buf_a = a
+    out_b, gx_b, g_b, buf_b = b
+    torch.testing.assert_close(out_a.mean, out_b.mean, rtol=rtol, atol=1e-7)
+    for sa, sb in ((out_a.var, out_b.var), (out_a.cov, out_b.cov)):
+        assert (sa is None) == (sb is None)
+        if sa is not None:
+            torch.testing.assert_close(sa, sb, rtol=rtol, atol=1e-7 * sb.abs().max().item())
+    torch.testing.assert_close(gx_a, gx_b, rtol=rtol, atol=1e-6 * gx_b.abs().max().item())
+    assert g_a.keys() == g_b.keys()
+    for n in g_a:
+        scale = g_b[n].abs().max().item()
+        torch.testing.assert_close(g_a[n], g_b[n], rtol=rtol, atol=1e-5 * scale, msg=n)
+    for n in buf_a:
+        torch.testing.assert_close(buf_a[n], buf_b[n], rtol=rtol, atol=0.0, msg=n)
+
+
+@pytest.mark.parametrize("train", [False, True])
+def test_thesis_actor_fused_is_the_layer_by_layer_function(train, gen):
+    """Random weights, rho spread out: means, covariances, every gradient, BN buffers."""
+    torch.manual_seed(0)
+    net = thesis_code_actor()
+    with torch.no_grad():
+        for n, p in net.named_parameters():
+            if n.endswith("rho"):
+                p.copy_(-6.9 + 0.5 * torch.randn(p.shape, generator=gen))
+            elif n.endswith("weight") and p.dim() == 1:  # batch-norm gamma, signs mixed
+                sign = torch.randint(0, 2, p.shape, generator=gen) * 2.0 - 1.0
+                p.copy_(sign * (0.5 + torch.rand(p.shape, generator=gen)))
+    x = torch.rand(8, 1, 32, 32, generator=gen) * 5.0
+    _assert_same(_run(net, x, True, train), _run(net, x, False, train))
+
+
+def test_thesis_actor_fused_matches_with_the_shipped_checkpoint_weights(gen):
+    """The DET checkpoint's means (with rho at its default) in a VDP actor, eval mode."""
+    from pathlib import Path
+
+    from safetensors.torch import load_file
+
+    path = Path(__file__).parents[2] / "src/activeslam/models/det/model.safetensors"
+    if not path.exists():
+        pytest.skip("no shipped checkpoint")
+    state = {k.split("net.", 1)[1]: v for k, v in load_file(path).items() if "net." in k}
+    net = thesis_code_actor()
+    missing, _ = net.load_state_dict(state, strict=False)
+    assert all(k.endswith("rho") for k in missing)
+    x = torch.rand(4, 1, 32, 32, generator=gen) * 5.0
+    _assert_same(_run(net, x, True, False), _run(net, x, False, False))
+
+
+def _odd_net():
+    """Every fused branch: tanh / ReLU activations, per-weight variances, bias variances,
+    batch-statistics variance scale, a 3x3 stride-2 pool with padding, a full-cov input."""
+    return VDPSequential(
+        VDPConv2d(2, 4, 3, padding=1, variance="weight", bias_variance=True),
+        VDPTanh(),
+        VDPBatchNorm2d(4, var_scale="batch"),
+        VDPMaxPool2d(3, stride=2, padding=1),
+        VDPDropout(0.3),
+        VDPConv2d(4, 5, 3, padding="same", bias_variance=True),
+        VDPReLU(),
+        VDPBatchNorm2d(5),
+        VDPMaxPool2d(2),
+        VDPConv2d(5, 3, 1),
+        VDPELU(alpha=0.5),
+        VDPBatchNorm2d(3),
+        VDPMaxPool2d(2),
+        VDPFlatten(full=True),
+        VDPLinear(3 * 2 * 2, 3),
+        VDPSoftmax(),
+    )
+
+
+@pytest.mark.parametrize("train", [False, True])
+def test_other_layer_options_fused_is_the_layer_by_layer_function(train, gen):
+    torch.manual_seed(1)
+    net = _odd_net()
+    x = torch.rand(6, 2, 16, 16, generator=gen)
+    _assert_same(_run(net, x, True, train), _run(net, x, False, train))
+    # a deterministic input to a unit-variance first conv, and a diagonal input
+    net2 = VDPSequential(*list(copy.deepcopy(net))[5:])
+    xm = torch.randn(6, 4, 8, 8, generator=gen)
+    for inp in (xm, Gaussian(xm, var=torch.rand(6, 4, 8, 8, generator=gen))):
+        a, b = copy.deepcopy(net2), copy.deepcopy(net2)
+        b.fuse = False
+        ya, yb = a(inp), b(inp)
+        torch.testing.assert_close(ya.mean, yb.mean, rtol=1e-5, atol=1e-7)
+        torch.testing.assert_close(ya.cov, yb.cov, rtol=1e-5, atol=1e-9)
+
+
+def test_fusion_is_used_and_can_be_switched_off(monkeypatch, gen):
+    calls = []
+    real = fused_mod.conv_act_bn_pool
+
+    def spy(*args):
+        calls.append(1)
+        return real(*args)
+
+    monkeypatch.setattr("activeslam.vdp.container.conv_act_bn_pool", spy)
+    net = thesis_code_actor().eval()
+    net(torch.rand(2, 1, 32, 32, generator=gen))
+    assert len(calls) == 5  # conv 1, 3, 5, 7, 9 blocks
+    net.fuse = False
+    net(torch.rand(2, 1, 32, 32, generator=gen))
+    assert len(calls) == 5
+    det = thesis_code_actor(deterministic=True).eval()
+    det(torch.rand(2, 1, 32, 32, generator=gen))
+    assert len(calls) == 5  # the deterministic twin runs layer by layer
+
+
+def test_batch_norm_pre_hooks_fire_with_the_batch_norm_input(gen):
+    """Fused or not, a forward pre-hook on a batch-norm sees the same input mean, before the
+    statistics are read (so it can update running statistics as agents.policy does)."""
+    torch.manual_seed(2)
+    net = thesis_code_actor().train()
+    x = torch.rand(4, 1, 32, 32, generator=gen) * 3
+    seen = {}
+    for fuse in (True, False):
+        n = copy.deepcopy(net)
+        n.fuse = fuse
+        bns = [m for m in n if isinstance(m, VDPBatchNorm2d)]
+        got = []
+
+        def hook(module, inputs, got=got):
+            got.append(inputs[0].mean.clone())
+            with torch.no_grad():
+                module.running_var.mul_(2.0)  # visible to this call's variance scale
+
+        for m in bns:
+            m.register_forward_pre_hook(hook)
+        torch.manual_seed(3)
+        out = n(x)
+        seen[fuse] = (got, out)
+    assert len(seen[True][0]) == len(seen[False][0]) == 10
+    for a, b in zip(seen[True][0], seen[False][0], strict=True):
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(seen[True][1].cov, seen[False][1].cov, rtol=1e-5, atol=1e-9)
+
+
+def test_pre_hook_replacing_the_input_is_refused(gen):
+    net = thesis_code_actor().eval()
+    bn = next(m for m in net if isinstance(m, VDPBatchNorm2d))
+    bn.register_forward_pre_hook(lambda m, inputs: inputs)
+    with pytest.raises(RuntimeError, match="fuse = False"):
+        net(torch.rand(2, 1, 32, 32, generator=gen))
+    net.fuse = False
+    net(torch.rand(2, 1, 32, 32, generator=gen))
+
+
+def test_other_hooks_disable_the_fusion(gen):
+    net = thesis_code_actor().eval()
+    seen = []
+    net[0].register_forward_hook(lambda m, i, o: seen.append(tuple(o.var.shape)))
+    net[1].register_forward_pre_hook(lambda m, i: seen.append(tuple(i[0].var.shape)))
+    x = torch.rand(2, 1, 32, 32, generator=gen)
+    out = net(x)
+    assert seen == [(2, 32, 32, 32), (2, 32, 32, 32)]
+    ref = copy.deepcopy(net)
+    ref.fuse = False
+    torch.testing.assert_close(out.cov, ref(x).cov, rtol=1e-5, atol=1e-9)
