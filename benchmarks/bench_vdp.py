@@ -1,6 +1,7 @@
 """Benchmark the thesis-code actor, VDP vs deterministic, on CPU with 2 threads.
 
-    python benchmarks/bench_vdp.py [--quick] [--variants fuse=off,conv=grouped,elu=autograd] [--mc-table]
+    python benchmarks/bench_vdp.py [--quick] [--threads 2] [--clock wall|cpu]
+        [--variants fuse=off,conv=grouped,elu=autograd] [--mc-table]
 
 Figures (milliseconds, medians over repeats):
 
@@ -40,7 +41,7 @@ from activeslam.vdp import (
 )
 
 
-def _medians_ms(steps: dict, repeats: int, inner: int) -> dict:
+def _medians_ms(steps: dict, repeats: int, inner: int, clock=time.perf_counter) -> dict:
     """Median ms per call of each step, timed round-robin so load changes hit all alike."""
     for fn in steps.values():
         for _ in range(max(3, inner)):
@@ -48,10 +49,10 @@ def _medians_ms(steps: dict, repeats: int, inner: int) -> dict:
     times: dict = {k: [] for k in steps}
     for _ in range(repeats):
         for k, fn in steps.items():
-            t0 = time.perf_counter()
+            t0 = clock()
             for _ in range(inner):
                 fn()
-            times[k].append((time.perf_counter() - t0) / inner * 1e3)
+            times[k].append((clock() - t0) / inner * 1e3)
     return {k: statistics.median(v) for k, v in times.items()}
 
 
@@ -95,10 +96,11 @@ def apply_variant(net, variant: str) -> None:
             m.fast_path = how != "autograd"
 
 
-def run_benchmarks(quick: bool, variants: list[str]) -> dict:
+def run_benchmarks(quick: bool, variants: list[str], clock: str = "wall") -> dict:
     repeats, inner = (7, 5) if quick else (21, 10)
     torch.manual_seed(0)
-    res: dict = {"threads": torch.get_num_threads(), "torch": torch.__version__}
+    res: dict = {"threads": torch.get_num_threads(), "torch": torch.__version__, "clock": clock}
+    timer = time.process_time if clock == "cpu" else time.perf_counter
     nets = {"vdp": thesis_code_actor(), "det": thesis_code_actor(deterministic=True)}
     for variant in variants:
         nets[f"vdp[{variant}]"] = thesis_code_actor()
@@ -110,7 +112,9 @@ def run_benchmarks(quick: bool, variants: list[str]) -> dict:
                 f"{name}_{key}_ms": make_step(net, name != "det", batch, backward)
                 for name, net in nets.items()
             }
-            res.update({k: round(v, 3) for k, v in _medians_ms(steps, repeats, inner).items()})
+            res.update(
+                {k: round(v, 3) for k, v in _medians_ms(steps, repeats, inner, timer).items()}
+            )
             res[f"ratio_{key}"] = round(res[f"vdp_{key}_ms"] / res[f"det_{key}_ms"], 2)
     return res
 
@@ -219,13 +223,20 @@ def main() -> None:
         default="",
         help="comma-separated implementation variants to time too, e.g. conv=grouped,elu=autograd",
     )
+    parser.add_argument(
+        "--clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="wall: perf_counter; cpu: process_time (CPU seconds of this process, less "
+        "sensitive to other processes on a busy machine; meaningful with --threads 1)",
+    )
     parser.add_argument("--mc-table", action="store_true", help="print the MC error table")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     if args.mc_table:
         print(mc_table(50_000 if args.quick else 200_000))
     variants = [s for s in args.variants.split(",") if s]
-    res = run_benchmarks(args.quick, variants)
+    res = run_benchmarks(args.quick, variants, args.clock)
     res["quick"] = args.quick
     print(json.dumps(res))
 

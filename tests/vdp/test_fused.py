@@ -202,3 +202,61 @@ def test_other_hooks_disable_the_fusion(gen):
     ref = copy.deepcopy(net)
     ref.fuse = False
     torch.testing.assert_close(out.cov, ref(x).cov, rtol=1e-5, atol=1e-9)
+
+
+@pytest.mark.parametrize("train", [False, True])
+@pytest.mark.parametrize("input_var", [False, True])
+def test_fused_block_gradcheck(train, input_var, gen):
+    """float64 gradcheck of the fused block (with its autograd Functions _Elu1Mean and
+    _Elu1PooledVar, used for the alpha = 1 ELU with grad enabled) w.r.t. the input and
+    every parameter; momentum 0 keeps batch-norm's running statistics fixed in training."""
+    from torch.func import functional_call
+
+    torch.manual_seed(4)
+    block = VDPSequential(
+        VDPConv2d(2, 3, 3, padding="same"), VDPELU(), VDPBatchNorm2d(3, momentum=0.0),
+        VDPMaxPool2d(2),
+    ).double().train(train)  # fmt: skip
+    with torch.no_grad():
+        block[0].rho.copy_(torch.tensor([-1.0, -2.0, -0.5]))
+        block[2].weight.copy_(torch.tensor([0.7, -1.2, 1.5]))
+        block[2].running_var.copy_(torch.tensor([0.5, 2.0, 1.0]))
+    names = [n for n, _ in block.named_parameters()]
+    params = [p.detach().clone().requires_grad_(True) for p in block.parameters()]
+    mu = torch.randn(3, 2, 6, 6, generator=gen, dtype=torch.float64, requires_grad=True)
+    v = torch.rand(3, 2, 6, 6, generator=gen, dtype=torch.float64, requires_grad=True)
+
+    def fn(m, s, *ps):
+        x = Gaussian(m, var=s) if input_var else m
+        out = functional_call(block, dict(zip(names, ps, strict=True)), (x,))
+        return out.mean, out.var
+
+    assert fused_mod.fusable(*block)
+    assert torch.autograd.gradcheck(fn, (mu, v, *params), atol=1e-6, rtol=1e-4)
+    # and the same gradients as the layer-by-layer path
+    out_f = fn(mu, v, *params)
+    block.fuse = False
+    out_u = fn(mu, v, *params)
+    w = [torch.randn(o.shape, generator=gen, dtype=o.dtype) for o in out_f]
+    gf = torch.autograd.grad(out_f, (mu, v, *params), w, allow_unused=True)
+    gu = torch.autograd.grad(out_u, (mu, v, *params), w, allow_unused=True)
+    for a, b in zip(gf, gu, strict=True):
+        assert (a is None) == (b is None)
+        if a is not None:
+            torch.testing.assert_close(a, b, rtol=1e-10, atol=1e-12)
+
+
+def test_partial_backward_does_not_leak_the_variance_gradient(gen):
+    """A backward that reaches only the variance path (gradients w.r.t. rho) leaves no
+    stale gradient for a later backward through the mean path only (bit for bit)."""
+    torch.manual_seed(6)
+    net = VDPSequential(
+        VDPConv2d(1, 4, 3, padding=1, rho_init=-1.0), VDPELU(), VDPBatchNorm2d(4),
+        VDPMaxPool2d(2), VDPFlatten(), VDPLinear(4 * 4 * 4, 3),
+    ).eval()  # fmt: skip
+    x = torch.randn(3, 1, 8, 8, generator=gen)
+    out = net(x)
+    torch.autograd.grad(out.cov.sum(), [net[0].rho], retain_graph=True)
+    g = torch.autograd.grad(out.mean.sum(), net[0].weight)[0]
+    g_fresh = torch.autograd.grad(net(x).mean.sum(), net[0].weight)[0]
+    assert torch.equal(g, g_fresh)

@@ -18,6 +18,12 @@ the unfused ones bit for bit. When the input is deterministic and the convolutio
 ``variance="unit"`` (layer 1 of the thesis actor), v_c = s_j patchsum(mu^2) (+ s_b) comes
 from one channel shared by all kernels, so no full-resolution variance is formed at all.
 
+Training (grad enabled) with the thesis's ELU (alpha = 1, ``VDPELU.fast_path``): two
+autograd Functions share one small record so that the variance path's gradient w.r.t. the
+gathered means, 2 v_p dv'_p g_p^2 1[mu_p < 0] (the same formula as ``_Elu1Taylor``), is
+scatter-added in place into the mean path's ELU gradient, instead of autograd's
+full-resolution zeros + scatter + sum for the gather. Both are once-differentiable.
+
 Forward pre-hooks registered on the batch-norm module still run, before its statistics are
 read, with ``(Gaussian(f(mu_c)),)``: the batch-norm input's mean; its variance is not
 formed at full resolution, so the hook sees none. A hook that returns a replacement input
@@ -32,10 +38,13 @@ computes as (M * v) M^T from the variances directly (DESIGN.md "Linear"); the n 
 
 from __future__ import annotations
 
+import torch
+import torch.nn.functional as F
 from torch import Tensor, nn
+from torch.autograd.function import once_differentiable
 from torch.nn.modules import module as _module
 
-from activeslam.vdp.activations import _Taylor
+from activeslam.vdp.activations import VDPELU, _Taylor
 from activeslam.vdp.conv import VDPConv2d
 from activeslam.vdp.flatten import VDPFlatten
 from activeslam.vdp.gaussian import Gaussian, as_gaussian
@@ -100,6 +109,81 @@ def _gather(t: Tensor, flat: Tensor, shape: tuple[int, ...]) -> Tensor:
     return t.expand(b, c, -1, -1).reshape(b, c, -1).gather(2, flat).reshape(shape)
 
 
+class _Tap:
+    """The variance path's gradient at the pooled positions, for one backward pass."""
+
+    __slots__ = ("flat", "grad", "task")
+
+    def __init__(self) -> None:
+        self.flat: Tensor | None = None
+        self.grad: Tensor | None = None
+        self.task = -1
+
+
+class _Elu1Mean(torch.autograd.Function):
+    """y = elu(mu) (alpha 1). Backward: autograd's elu gradient of the mean path, plus the
+    gradient that :class:`_Elu1PooledVar` left in ``tap`` during this backward pass,
+    scatter-added at the pooled positions (in place)."""
+
+    @staticmethod
+    def forward(ctx, mu: Tensor, tap: _Tap) -> Tensor:
+        ctx.save_for_backward(mu)
+        ctx.tap = tap
+        return F.elu(mu)
+
+    @staticmethod
+    @once_differentiable
+    def backward(ctx, dy: Tensor):
+        (mu,) = ctx.saved_tensors
+        dmu = torch.ops.aten.elu_backward(dy, 1.0, 1.0, 1.0, False, mu)
+        tap: _Tap = ctx.tap
+        if tap.grad is not None and tap.task == torch._C._current_graph_task_id():
+            b, c = dmu.shape[:2]
+            dmu.view(b, c, -1).scatter_add_(2, tap.flat, tap.grad)
+        tap.grad = None
+        return dmu, None
+
+
+class _Elu1PooledVar(torch.autograd.Function):
+    """(y, v_p) -> v_p * g_p^2, g_p = min(y_p + 1, 1) = elu'(mu_p), y_p = y at ``flat``.
+
+    Backward: d v_p = dv' g_p^2; the gradient w.r.t. mu_p (threshold at y_p < 0, i.e.
+    mu_p < 0) goes to ``tap`` for :class:`_Elu1Mean`, none to y itself.
+    """
+
+    @staticmethod
+    def forward(ctx, y: Tensor, vp: Tensor, flat: Tensor, tap: _Tap) -> Tensor:
+        yp = y.reshape(flat.shape[0], flat.shape[1], -1).gather(2, flat).reshape(vp.shape)
+        g = (yp + 1.0).clamp(max=1.0)
+        g2 = g * g
+        ctx.save_for_backward(vp, yp, g2)
+        ctx.tap = tap
+        tap.flat = flat
+        return vp * g2
+
+    @staticmethod
+    @once_differentiable
+    def backward(ctx, dout: Tensor):
+        vp, yp, g2 = ctx.saved_tensors
+        dv = dout * g2
+        if ctx.needs_input_grad[0]:
+            tap: _Tap = ctx.tap
+            curv = torch.ops.aten.threshold_backward(dv * vp * 2.0, -yp, 0.0)
+            tap.grad = curv.reshape(tap.flat.shape)
+            tap.task = torch._C._current_graph_task_id()
+        return None, dv if ctx.needs_input_grad[1] else None, None, None
+
+
+def _use_taps(act: nn.Module, mu: Tensor) -> bool:
+    return (
+        isinstance(act, VDPELU)
+        and act.fast_path
+        and act.alpha == 1.0
+        and torch.is_grad_enabled()
+        and mu.requires_grad
+    )
+
+
 def conv_act_bn_pool(
     conv: VDPConv2d,
     act: _Taylor,
@@ -117,7 +201,8 @@ def conv_act_bn_pool(
     else:
         out = conv._forward_diag(x)
         mu, vconv = out.mean, out.var
-    y = act._value(mu)
+    tap = _Tap() if _use_taps(act, mu) else None
+    y = act._value(mu) if tap is None else _Elu1Mean.apply(mu, tap)
     _run_pre_hooks(bn, y)
     a2 = 1.0 / bn._denominator(y)  # read before this call's running-statistics update
     if bn.weight is not None:
@@ -133,8 +218,11 @@ def conv_act_bn_pool(
             var = var + bv.view(1, -1, 1, 1)
     else:
         var = _gather(vconv, flat, mean.shape)
-    _, g = act._value_and_grad(_gather(mu, flat, mean.shape))
-    var = var * (g * g)
+    if tap is None:
+        _, g = act._value_and_grad(_gather(mu, flat, mean.shape))
+        var = var * (g * g)
+    else:
+        var = _Elu1PooledVar.apply(y, var, flat, tap)
     return Gaussian(mean, var=var * a2.view(1, -1, 1, 1))
 
 
