@@ -109,3 +109,31 @@ def test_elbo_helpers(gen):
     loss = elbo_loss(out, y, net, kl_weight=1e-3)
     assert torch.allclose(loss, gaussian_nll(out, y) + 1e-3 * kl_divergence(net))
     assert torch.allclose(elbo(out, y, net, kl_weight=1e-3), -loss)
+
+
+def test_kl_divergence_batched_unit_path_is_the_per_layer_sum(gen):
+    """The thesis actor's layers go through unit_kl_terms: same value and gradients, bit
+    for bit, as summing each layer's kl(); mixed layers fall back to the per-layer path."""
+    from activeslam.vdp import thesis_code_actor
+    from activeslam.vdp.posterior import unit_kl_terms
+
+    torch.manual_seed(0)
+    net = thesis_code_actor()
+    with torch.no_grad():
+        for n, p in net.named_parameters():
+            if n.endswith("rho"):
+                p.copy_(-5.0 + 2.0 * torch.randn(p.shape, generator=gen))
+    layers = [m for m in net.modules() if hasattr(m, "rho")]
+    assert unit_kl_terms(layers) is not None
+    fast = kl_divergence(net)
+    ref = torch.stack([m.kl() for m in layers]).sum()
+    assert torch.equal(fast, ref)
+    params = list(net.parameters())
+    g_fast = torch.autograd.grad(fast, params, allow_unused=True)
+    g_ref = torch.autograd.grad(ref, params, allow_unused=True)
+    for a, b in zip(g_fast, g_ref, strict=True):
+        assert (a is None and b is None) or torch.equal(a, b)
+    mixed = [VDPLinear(3, 2), VDPLinear(2, 2, variance="weight")]
+    assert unit_kl_terms(mixed) is None
+    assert unit_kl_terms([VDPLinear(3, 2, bias_variance=True)]) is None
+    assert unit_kl_terms([VDPLinear(3, 2, prior_var=1.0), VDPLinear(2, 2, prior_var=2.0)]) is None

@@ -71,23 +71,16 @@ class _Elu1Taylor(torch.autograd.Function):
     """
 
     @staticmethod
-    def forward(mu: Tensor, v: Tensor) -> tuple[Tensor, Tensor]:
+    def forward(ctx, mu: Tensor, v: Tensor) -> tuple[Tensor, Tensor]:
         y = F.elu(mu)
         g = (y + 1.0).clamp(max=1.0)
         g2 = g * g
+        ctx.save_for_backward(mu, v, g, g2)  # g, g2 kept: not recomputed in backward
         return y, v * g2
 
     @staticmethod
-    def setup_context(ctx, inputs, output) -> None:
-        mu, v = inputs
-        y, _ = output
-        ctx.save_for_backward(mu, v, y)
-
-    @staticmethod
     def backward(ctx, dy: Tensor, dv_out: Tensor):
-        mu, v, y = ctx.saved_tensors
-        g = (y + 1.0).clamp(max=1.0)
-        g2 = g * g
+        mu, v, g, g2 = ctx.saved_tensors
         dv = dv_out * g2
         # 2 v dv' g^2 where mu < 0, else 0 (threshold_backward keeps entries where -mu > 0)
         curv = torch.ops.aten.threshold_backward(dv * v * 2.0, -mu, 0.0)

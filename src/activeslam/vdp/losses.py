@@ -17,14 +17,21 @@ import torch
 from torch import Tensor, nn
 
 from activeslam.vdp.gaussian import Gaussian
-from activeslam.vdp.posterior import VariationalLayer
+from activeslam.vdp.posterior import VariationalLayer, unit_kl_terms
 
 REDUCTIONS = ("mean", "sum", "none")
 
 
 def kl_divergence(module: nn.Module) -> Tensor:
-    """Sum of ``kl()`` over every :class:`VariationalLayer` in ``module`` (itself included)."""
-    terms = [m.kl() for m in module.modules() if isinstance(m, VariationalLayer)]
+    """Sum of ``kl()`` over every :class:`VariationalLayer` in ``module`` (itself included).
+
+    Layers of the thesis's kind ("unit" variances) are evaluated together
+    (:func:`~activeslam.vdp.posterior.unit_kl_terms`: same values, fewer small ops).
+    """
+    layers = [m for m in module.modules() if isinstance(m, VariationalLayer)]
+    terms = unit_kl_terms(layers)
+    if terms is None:
+        terms = [m.kl() for m in layers]
     if not terms:
         p = next(module.parameters(), None)
         return torch.zeros(()) if p is None else p.new_zeros(())

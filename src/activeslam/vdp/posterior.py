@@ -13,7 +13,8 @@ a point estimate unless ``bias_variance=True`` (then it gets one ``rho`` per uni
 KL to the prior N(0, prior_var I), per unit of dimension d (DESIGN.md, VDP):
 0.5 * (d s / sp2 + |M|^2 / sp2 - d + d ln(sp2 / s)); summed over units and, for
 ``bias_variance=True``, over biases. Point-estimate parameters contribute nothing.
-Reduction convention: **sum** (nats), everywhere.
+Reduction convention: **sum** (nats), everywhere. :func:`unit_kl_terms` evaluates the
+"unit" formula for many layers in one pass (the same per-layer values, fewer small ops).
 """
 
 from __future__ import annotations
@@ -98,3 +99,35 @@ class VariationalLayer(nn.Module):
                 * (sb / sp2 + self.bias.pow(2) / sp2 - 1.0 + math.log(sp2) - torch.log(sb)).sum()
             )
         return total
+
+
+def unit_kl_terms(layers: list[nn.Module]) -> list[Tensor] | None:
+    """``[m.kl() for m in layers]`` computed in one vectorised pass, or None when that does
+    not apply (every layer must be a ``VariationalLayer`` with ``variance="unit"``, a
+    ``rho``, no ``bias_rho``, the base ``kl()`` and one shared ``prior_var``).
+
+    The per-unit formula is the one of :meth:`VariationalLayer.kl` evaluated elementwise on
+    the concatenated units (d, the unit dimension, as a tensor instead of a Python number),
+    and each layer's units are summed on their own, so the values are the same.
+    """
+    if not layers:
+        return None
+    sp2 = getattr(layers[0], "prior_var", None)
+    for m in layers:
+        if not (
+            isinstance(m, VariationalLayer)
+            and type(m).kl is VariationalLayer.kl
+            and m.variance == "unit"
+            and m.rho is not None
+            and m.bias_rho is None
+            and m.prior_var == sp2
+        ):
+            return None
+    ref = layers[0].rho
+    sizes = [m.rho.shape[0] for m in layers]
+    dims = torch.tensor([float(m.weight[0].numel()) for m in layers], dtype=ref.dtype)
+    d = dims.to(ref.device).repeat_interleave(torch.tensor(sizes, device=ref.device))
+    s = F.softplus(torch.cat([m.rho for m in layers]))
+    m2 = torch.cat([m.weight.flatten(1).pow(2).sum(1) for m in layers])
+    kl = 0.5 * (d * s / sp2 + m2 / sp2 - d + d * (math.log(sp2) - torch.log(s)))
+    return [part.sum() for part in kl.split(sizes)]
