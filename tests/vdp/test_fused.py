@@ -30,6 +30,7 @@ def _run(net, x, fuse, train, seed=7):
     """Outputs, input gradient and parameter gradients of the actor loss, one pass."""
     net = copy.deepcopy(net)
     net.fuse = fuse
+    net.fuse_min_pixels = 0  # fuse every block, however small its maps
     net.train(train)
     x = x.clone().requires_grad_(True)
     torch.manual_seed(seed)  # same dropout draws in both paths
@@ -126,6 +127,7 @@ def test_other_layer_options_fused_is_the_layer_by_layer_function(train, gen):
     xm = torch.randn(6, 4, 8, 8, generator=gen)
     for inp in (xm, Gaussian(xm, var=torch.rand(6, 4, 8, 8, generator=gen))):
         a, b = copy.deepcopy(net2), copy.deepcopy(net2)
+        a.fuse_min_pixels = 0
         b.fuse = False
         ya, yb = a(inp), b(inp)
         torch.testing.assert_close(ya.mean, yb.mean, rtol=1e-5, atol=1e-7)
@@ -143,13 +145,16 @@ def test_fusion_is_used_and_can_be_switched_off(monkeypatch, gen):
     monkeypatch.setattr("activeslam.vdp.container.conv_act_bn_pool", spy)
     net = thesis_code_actor().eval()
     net(torch.rand(2, 1, 32, 32, generator=gen))
-    assert len(calls) == 5  # conv 1, 3, 5, 7, 9 blocks
+    assert len(calls) == 3  # conv 1, 3, 5 blocks (32, 16, 8 pixels a side; >= 64 pixels)
+    net.fuse_min_pixels = 0
+    net(torch.rand(2, 1, 32, 32, generator=gen))
+    assert len(calls) == 8  # and conv 7, 9 (4 x 4, 2 x 2 maps)
     net.fuse = False
     net(torch.rand(2, 1, 32, 32, generator=gen))
-    assert len(calls) == 5
+    assert len(calls) == 8
     det = thesis_code_actor(deterministic=True).eval()
     det(torch.rand(2, 1, 32, 32, generator=gen))
-    assert len(calls) == 5  # the deterministic twin runs layer by layer
+    assert len(calls) == 8  # the deterministic twin runs layer by layer
 
 
 def test_batch_norm_pre_hooks_fire_with_the_batch_norm_input(gen):
@@ -161,7 +166,7 @@ def test_batch_norm_pre_hooks_fire_with_the_batch_norm_input(gen):
     seen = {}
     for fuse in (True, False):
         n = copy.deepcopy(net)
-        n.fuse = fuse
+        n.fuse, n.fuse_min_pixels = fuse, 0
         bns = [m for m in n if isinstance(m, VDPBatchNorm2d)]
         got = []
 
@@ -217,6 +222,7 @@ def test_fused_block_gradcheck(train, input_var, gen):
         VDPConv2d(2, 3, 3, padding="same"), VDPELU(), VDPBatchNorm2d(3, momentum=0.0),
         VDPMaxPool2d(2),
     ).double().train(train)  # fmt: skip
+    block.fuse_min_pixels = 0
     with torch.no_grad():
         block[0].rho.copy_(torch.tensor([-1.0, -2.0, -0.5]))
         block[2].weight.copy_(torch.tensor([0.7, -1.2, 1.5]))
@@ -254,9 +260,36 @@ def test_partial_backward_does_not_leak_the_variance_gradient(gen):
         VDPConv2d(1, 4, 3, padding=1, rho_init=-1.0), VDPELU(), VDPBatchNorm2d(4),
         VDPMaxPool2d(2), VDPFlatten(), VDPLinear(4 * 4 * 4, 3),
     ).eval()  # fmt: skip
+    net.fuse_min_pixels = 0
     x = torch.randn(3, 1, 8, 8, generator=gen)
     out = net(x)
     torch.autograd.grad(out.cov.sum(), [net[0].rho], retain_graph=True)
     g = torch.autograd.grad(out.mean.sum(), net[0].weight)[0]
     g_fresh = torch.autograd.grad(net(x).mean.sum(), net[0].weight)[0]
     assert torch.equal(g, g_fresh)
+
+
+def test_no_grad_eval_fused_is_the_layer_by_layer_function(gen):
+    """Action selection (eval, no_grad) runs plain ops only; same outputs."""
+    torch.manual_seed(8)
+    net = thesis_code_actor().eval()
+    net.fuse_min_pixels = 0
+    ref = copy.deepcopy(net)
+    ref.fuse = False
+    x = torch.rand(5, 1, 32, 32, generator=gen) * 5.0
+    with torch.no_grad():
+        a, b = net(x), ref(x)
+    torch.testing.assert_close(a.mean, b.mean, rtol=1e-6, atol=0.0)
+    torch.testing.assert_close(a.cov, b.cov, rtol=1e-5, atol=1e-7 * b.cov.abs().max().item())
+
+
+def test_channel_second_gradcheck(gen):
+    """float64 gradcheck of conv.py's _ChannelSecond, sum_c (v + mu^2)."""
+    from activeslam.vdp.conv import _ChannelSecond
+
+    mu = torch.randn(2, 3, 4, 5, generator=gen, dtype=torch.float64, requires_grad=True)
+    v = torch.rand(2, 3, 4, 5, generator=gen, dtype=torch.float64, requires_grad=True)
+    assert torch.autograd.gradcheck(_ChannelSecond.apply, (mu, v))
+    torch.testing.assert_close(
+        _ChannelSecond.apply(mu, v), torch.addcmul(v, mu, mu).sum(1, keepdim=True)
+    )

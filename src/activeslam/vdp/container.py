@@ -26,17 +26,26 @@ class VDPSequential(nn.Sequential):
     ``fuse`` (default True; settable per instance): run each VDPConv2d -> activation ->
     VDPBatchNorm2d -> VDPMaxPool2d run through :func:`activeslam.vdp.fused.conv_act_bn_pool`
     and each VDPFlatten(full=True) -> VDPLinear of a diagonal input through
-    :func:`activeslam.vdp.fused.flatten_linear`; False runs every layer on its own (the reference the tests compare against).
+    :func:`activeslam.vdp.fused.flatten_linear`; False runs every layer on its own (the
+    reference the tests compare against). Same function either way.
     """
 
     fuse = True
+    fuse_min_pixels = 64
+    """Fuse a conv block only when its input map has at least this many pixels (H * W):
+    on smaller maps the gathers cost about what they save (CPU, docs/vdp.md)."""
 
     def forward(self, x: Gaussian | Tensor) -> Gaussian:  # type: ignore[override]
         x = as_gaussian(x)
         layers = list(self)
         i = 0
         while i < len(layers):
-            if self.fuse and i + 4 <= len(layers) and fusable(*layers[i : i + 4]):
+            if (
+                self.fuse
+                and i + 4 <= len(layers)
+                and x.mean.shape[-2:].numel() >= self.fuse_min_pixels
+                and fusable(*layers[i : i + 4])
+            ):
                 x = conv_act_bn_pool(*layers[i : i + 4], x)
                 i += 4
             elif (

@@ -40,6 +40,28 @@ from activeslam.vdp.gaussian import Gaussian, as_gaussian, symmetrize
 from activeslam.vdp.posterior import VariationalLayer
 
 
+class _ChannelSecond(torch.autograd.Function):
+    """(mu, v) -> sum_c (v + mu^2), keepdim: (B, 1, H, W), with a hand-written backward.
+
+    Same forward as ``addcmul(v, mu, mu).sum(1, keepdim=True)``; backward dmu = mu (2 g)
+    (= autograd's mu g + mu g, bit for bit) and dv = g broadcast (a view): two full-size
+    elementwise ops fewer than autograd through addcmul.
+    """
+
+    @staticmethod
+    def forward(ctx, mu: Tensor, v: Tensor) -> Tensor:
+        ctx.save_for_backward(mu)
+        ctx.v_shape = v.shape
+        return torch.addcmul(v, mu, mu).sum(1, keepdim=True)
+
+    @staticmethod
+    def backward(ctx, g: Tensor):
+        (mu,) = ctx.saved_tensors
+        dmu = mu * (g * 2.0) if ctx.needs_input_grad[0] else None
+        dv = g.expand(ctx.v_shape) if ctx.needs_input_grad[1] else None
+        return dmu, dv
+
+
 class VDPConv2d(nn.Conv2d, VariationalLayer):
     """Bayesian ``nn.Conv2d`` (groups=1, zero padding) propagating mean and variance.
 
@@ -116,9 +138,11 @@ class VDPConv2d(nn.Conv2d, VariationalLayer):
         ph, pw = self.padding
         return (ph, pw) if 2 * ph <= kh and 2 * pw <= kw else None
 
-    def _patchsum(self, u: Tensor) -> Tensor:
-        """sum of u over input channels and each kernel window: (B, 1, H', W')."""
-        u = u.sum(1, keepdim=True)
+    def _patchsum(self, u: Tensor, summed: bool = False) -> Tensor:
+        """sum of u over input channels (unless ``summed``: u is (B, 1, H, W) already) and
+        each kernel window: (B, 1, H', W')."""
+        if not summed:
+            u = u.sum(1, keepdim=True)
         if self._pool_pad is not None:
             return F.avg_pool2d(
                 u, self.kernel_size, self.stride, self._pool_pad, divisor_override=1
@@ -140,7 +164,15 @@ class VDPConv2d(nn.Conv2d, VariationalLayer):
     def _forward_diag(self, x: Gaussian) -> Gaussian:
         mu, M, s = x.mean, self.weight, F.softplus(self.rho)
         v = None if x.is_deterministic else x.diag()
-        second = mu * mu if v is None else torch.addcmul(v, mu, mu)  # E[x^2] = v + mu^2
+        fn_second = (
+            self.variance == "unit"
+            and v is not None
+            and self._impl not in ("grouped", "naive")
+            and torch.is_grad_enabled()
+            and (mu.requires_grad or v.requires_grad)
+        )
+        if not fn_second:
+            second = mu * mu if v is None else torch.addcmul(v, mu, mu)  # E[x^2] = v + mu^2
         if self.variance == "weight":
             mean = self._conv(mu, M, self.bias)
             if v is None:
@@ -161,7 +193,11 @@ class VDPConv2d(nn.Conv2d, VariationalLayer):
             var = self._conv(v, M * M) + self._conv(second, ones) * s.view(1, -1, 1, 1)
         else:
             mean = self._conv(mu, M, self.bias)
-            var = torch.addcmul(self._conv(v, M * M), self._patchsum(second), s.view(1, -1, 1, 1))
+            if fn_second:
+                patch = self._patchsum(_ChannelSecond.apply(mu, v), summed=True)
+            else:
+                patch = self._patchsum(second)
+            var = torch.addcmul(self._conv(v, M * M), patch, s.view(1, -1, 1, 1))
         bv = self._bias_var()
         if bv is not None:
             var = var + bv.view(1, -1, 1, 1)

@@ -174,14 +174,15 @@ class _Elu1PooledVar(torch.autograd.Function):
         return None, dv if ctx.needs_input_grad[1] else None, None, None
 
 
-def _use_taps(act: nn.Module, mu: Tensor) -> bool:
-    return (
-        isinstance(act, VDPELU)
-        and act.fast_path
-        and act.alpha == 1.0
-        and torch.is_grad_enabled()
-        and mu.requires_grad
-    )
+def _elu1(act: nn.Module) -> bool:
+    return isinstance(act, VDPELU) and act.fast_path and act.alpha == 1.0
+
+
+def _elu1_pooled_var(y: Tensor, vp: Tensor, flat: Tensor) -> Tensor:
+    """:class:`_Elu1PooledVar`'s forward in plain ops (no autograd record needed)."""
+    yp = y.reshape(flat.shape[0], flat.shape[1], -1).gather(2, flat).reshape(vp.shape)
+    g = (yp + 1.0).clamp(max=1.0)
+    return vp * (g * g)
 
 
 def conv_act_bn_pool(
@@ -201,7 +202,8 @@ def conv_act_bn_pool(
     else:
         out = conv._forward_diag(x)
         mu, vconv = out.mean, out.var
-    tap = _Tap() if _use_taps(act, mu) else None
+    elu1 = _elu1(act)
+    tap = _Tap() if elu1 and torch.is_grad_enabled() and mu.requires_grad else None
     y = act._value(mu) if tap is None else _Elu1Mean.apply(mu, tap)
     _run_pre_hooks(bn, y)
     a2 = 1.0 / bn._denominator(y)  # read before this call's running-statistics update
@@ -218,11 +220,13 @@ def conv_act_bn_pool(
             var = var + bv.view(1, -1, 1, 1)
     else:
         var = _gather(vconv, flat, mean.shape)
-    if tap is None:
+    if tap is not None:
+        var = _Elu1PooledVar.apply(y, var, flat, tap)
+    elif elu1:
+        var = _elu1_pooled_var(y, var, flat)
+    else:
         _, g = act._value_and_grad(_gather(mu, flat, mean.shape))
         var = var * (g * g)
-    else:
-        var = _Elu1PooledVar.apply(y, var, flat, tap)
     return Gaussian(mean, var=var * a2.view(1, -1, 1, 1))
 
 
