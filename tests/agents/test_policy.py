@@ -99,12 +99,15 @@ def test_split_objective_keeps_the_nll_gradient_on_the_variances():
     rho, means = actor.variance_parameters(), actor.mean_parameters()
     # variances: split's variance_loss + its KL part == the code objective's gradient
     for g_code, g_var, g_kl in zip(
-        _grads(code.loss, rho), _grads(split.variance_loss, rho), _grads(split.loss, rho)
+        _grads(code.loss, rho),
+        _grads(split.variance_loss, rho),
+        _grads(split.loss, rho),
+        strict=True,
     ):
         assert torch.allclose(g_code, g_var + g_kl, rtol=1e-8, atol=1e-12)
     # means: split's main loss is the code objective without its NLL term
     ref = _grads(code.loss - 0.5 * _nll_term(pred, a, mask), means)
-    for g_split, g_ref in zip(_grads(split.loss, means), ref):
+    for g_split, g_ref in zip(_grads(split.loss, means), ref, strict=True):
         if g_ref is None:
             assert g_split is None or torch.count_nonzero(g_split) == 0
         else:

@@ -336,7 +336,7 @@ class A2CTrainer:
             var_params = self.actor.variance_parameters()
             var_grads = torch.autograd.grad(aloss.variance_loss, var_params, retain_graph=True)
             (aloss.loss + critic_total).backward()
-            for p, g in zip(var_params, var_grads):
+            for p, g in zip(var_params, var_grads, strict=True):
                 p.grad = g if p.grad is None else p.grad + g
             grad_actor = nn.utils.clip_grad_norm_(self.actor.mean_parameters(), a2c.max_grad_norm)
             nn.utils.clip_grad_norm_(var_params, a2c.max_grad_norm)
