@@ -79,3 +79,12 @@ def test_report_training_curves_and_cli(runs, tiny_checkpoints, tmp_path):
     assert (tmp_path / "figures" / "fig4_1_training.png").exists()
     assert (tmp_path / "report.html").exists() and (tmp_path / "report.md").exists()
     assert main(["report", str(tmp_path / "nothing"), "--out", str(tmp_path / "r")]) == 2
+
+
+def test_training_curve_leaves_out_a_trailing_partial_epoch():
+    from activeslam.report.figures import full_epochs
+
+    rows = [{"step": s, "epoch/return_mean": r} for s, r in ((24000, 1.0), (48000, 2.0),
+                                                              (72000, 3.0), (84000, 0.5))]  # fmt: skip
+    assert [r["step"] for r in full_epochs(rows)] == [24000, 48000, 72000]
+    assert full_epochs(rows[:3]) == rows[:3]

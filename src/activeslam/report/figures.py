@@ -69,12 +69,25 @@ def moving_average(x, window: int) -> np.ndarray:
     return (c[idx] - c[lo]) / (idx - lo)
 
 
+def full_epochs(rows: list[dict[str, float]]) -> list[dict[str, float]]:
+    """The rows of complete epochs: a run whose budget is not a whole number of epochs
+    ends with a shorter one (e.g. 300k steps = 12.5 epochs of 24k), whose return sums
+    fewer steps and is not comparable; it is left out of the curve."""
+    steps = np.array([r.get("step", np.nan) for r in rows], dtype=float)
+    if len(steps) < 2 or not np.all(np.isfinite(steps)):
+        return rows
+    length = np.diff(np.concatenate([[0.0], steps]))
+    full = np.median(length)
+    return [r for r, n in zip(rows, length, strict=True) if n >= full]
+
+
 def training_curves(trains: list[TrainRun], out: Path) -> list[Path]:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 3.5))
     for tr in trains:
-        steps = [r.get("step", np.nan) for r in tr.rows]
-        ret = [r.get("epoch/return_mean", np.nan) for r in tr.rows]
+        rows = full_epochs(tr.rows)
+        steps = [r.get("step", np.nan) for r in rows]
+        ret = [r.get("epoch/return_mean", np.nan) for r in rows]
         color = "tab:blue" if tr.agent == "bayes" else "tab:red"
         ax.plot(steps, ret, color=color, alpha=0.3, lw=0.8)
         ax.plot(steps, moving_average(ret, 10), color=color, label=f"{tr.agent} ({tr.path.name})")
