@@ -7,3 +7,4 @@ a2c:
   adam_lr: 0.0003
   normalize_advantages: true
   rollout_graph: false
+  objective: split   # Bayes only; the DET agent ignores it
