@@ -1,6 +1,7 @@
 """Training runs: smoke, determinism, kill-and-resume, CLI."""
 
 import json
+import math
 
 import pytest
 import torch
@@ -44,25 +45,22 @@ def test_same_seed_same_logs(tmp_path, agent):
 
 
 def test_split_objective_trains_and_keeps_variances_finite(tmp_path):
-    cfg = _cfg("bayes", steps=48)
+    from activeslam.agents.trainer import A2CTrainer
+
     cfg = preset(
         "thesis", agent="bayes", world="circuit", steps=48, epoch_steps=24, progress=False,
         tensorboard=False, threads=1,
         a2c=A2CConfig(n_envs=2, n_steps=8, objective="split", optimizer="adam"),
     )  # fmt: skip
-    out = train(cfg, tmp_path / "s")
-    before = {n: p.clone() for n, p in _fresh_actor(cfg).named_parameters()}
+    trainer = A2CTrainer(cfg, tmp_path / "s")
+    before = {n: p.detach().clone() for n, p in trainer.actor.named_parameters()}
+    out = trainer.train()
     after = dict(load_actor(tmp_path / "s" / "checkpoint").named_parameters())
     changed = {n for n in before if not torch.equal(before[n], after[n])}
     assert any(n.endswith("rho") for n in changed) and any(n.endswith("weight") for n in changed)
+    assert all(torch.isfinite(p).all() for p in after.values())
+    assert math.isfinite(out["final_epoch"]["epoch/action_variance"])
     assert out["final_epoch"]["epoch/action_variance"] >= 0
-
-
-def _fresh_actor(cfg):
-    from activeslam.agents import Actor
-
-    torch.manual_seed(cfg.seed)
-    return Actor(cfg.agent, cfg.network)
 
 
 class _Killed(Exception):

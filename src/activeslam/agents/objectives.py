@@ -69,29 +69,27 @@ def actor_loss(
     entropy = -(pred.mean * log_p).sum(-1)
     ent = _masked_mean(entropy, mask)
     adv = advantages.detach()
+    policy = _masked_mean(adv * ce, mask)  # the policy gradient term of all but ``thesis``
+    loss = policy
     nll_value = kl_value = 0.0
     variance_loss = None
     if actor.bayesian:
         target = F.one_hot(actions, actor.n_actions).to(pred.mean.dtype)
         nll = gaussian_nll(pred, target, eps=nll_eps, reduction="none")
+        nll_mean = _masked_mean(nll, mask)
         kl = actor.kl()
         if objective == "code":
-            policy = _masked_mean(adv * ce, mask)
-            loss = 0.5 * (_masked_mean(nll, mask) + kl_weight * kl) + policy
+            loss = 0.5 * (nll_mean + kl_weight * kl) + policy
         elif objective == "thesis":
             policy = _masked_mean(adv * nll, mask)  # -A log N = A * NLL
             loss = policy + kl_weight * kl
         elif objective == "split":
-            policy = _masked_mean(adv * ce, mask)
             loss = 0.5 * kl_weight * kl + policy
-            variance_loss = 0.5 * _masked_mean(nll, mask)
+            variance_loss = 0.5 * nll_mean
         else:
             raise ValueError(f"objective must be code, thesis or split, got {objective!r}")
-        nll_value = float(_masked_mean(nll, mask).detach())
+        nll_value = float(nll_mean.detach())
         kl_value = float(kl.detach())
-    else:
-        policy = _masked_mean(adv * ce, mask)
-        loss = policy
     loss = loss - entropy_coef * ent
     return ActorLoss(
         loss, float(policy.detach()), nll_value, kl_value, float(ent.detach()), variance_loss

@@ -21,7 +21,7 @@ from torch import Tensor, nn
 
 from activeslam.agents.config import NetworkConfig
 from activeslam.agents.networks import build_actor
-from activeslam.vdp import Gaussian, gaussian_nll, kl_divergence
+from activeslam.vdp import Gaussian, VariationalLayer, gaussian_nll, kl_divergence
 
 __all__ = ["Actor", "ActionChoice", "MODES"]
 
@@ -102,7 +102,8 @@ class Actor(nn.Module):
     def variance_parameters(self) -> list[nn.Parameter]:
         """The weight posteriors' ``rho`` (and ``bias_rho``): the parameters that shape
         Sigma only (the mean path never reads them); empty for the deterministic actor."""
-        return [p for name, p in self.named_parameters() if name.rsplit(".", 1)[-1].endswith("rho")]
+        layers = (m for m in self.modules() if isinstance(m, VariationalLayer))
+        return [p for m in layers for p in (m.rho, m.bias_rho) if p is not None]
 
     def mean_parameters(self) -> list[nn.Parameter]:
         """Every other parameter (weight and bias means, batch-norm affine)."""

@@ -120,6 +120,14 @@ class _Tap:
         self.task = -1
 
 
+def _pooled_elu1_g2(y: Tensor, flat: Tensor, shape) -> tuple[Tensor, Tensor]:
+    """y = elu(mu) at the pooled positions ``flat`` and g^2 there, g = min(y + 1, 1) =
+    elu'(mu) for alpha = 1."""
+    yp = y.reshape(flat.shape[0], flat.shape[1], -1).gather(2, flat).reshape(shape)
+    g = (yp + 1.0).clamp(max=1.0)
+    return yp, g * g
+
+
 class _Elu1Mean(torch.autograd.Function):
     """y = elu(mu) (alpha 1). Backward: autograd's elu gradient of the mean path, plus the
     gradient that :class:`_Elu1PooledVar` left in ``tap`` during this backward pass,
@@ -153,9 +161,7 @@ class _Elu1PooledVar(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, y: Tensor, vp: Tensor, flat: Tensor, tap: _Tap) -> Tensor:
-        yp = y.reshape(flat.shape[0], flat.shape[1], -1).gather(2, flat).reshape(vp.shape)
-        g = (yp + 1.0).clamp(max=1.0)
-        g2 = g * g
+        yp, g2 = _pooled_elu1_g2(y, flat, vp.shape)
         ctx.save_for_backward(vp, yp, g2)
         ctx.tap = tap
         tap.flat = flat
@@ -180,9 +186,7 @@ def _elu1(act: nn.Module) -> bool:
 
 def _elu1_pooled_var(y: Tensor, vp: Tensor, flat: Tensor) -> Tensor:
     """:class:`_Elu1PooledVar`'s forward in plain ops (no autograd record needed)."""
-    yp = y.reshape(flat.shape[0], flat.shape[1], -1).gather(2, flat).reshape(vp.shape)
-    g = (yp + 1.0).clamp(max=1.0)
-    return vp * (g * g)
+    return vp * _pooled_elu1_g2(y, flat, vp.shape)[1]
 
 
 def conv_act_bn_pool(
