@@ -7,7 +7,10 @@ unless ``--bayes``/``--det`` name others) under Gaussian noise (sigma in
 also in override mode with the monitor-calibrated threshold (``--no-override``
 skips it); the random, forward and frontier baselines; then the report, and the
 tables copied to ``docs/results/``. Every run directory is skipped when its
-``metrics.json`` exists, so an interrupted run resumes level sets where it stopped.
+``metrics.json`` exists, and inside a run every finished level is stored
+(``OUT/<run>/levels/``), so an interrupted protocol resumes at the level it stopped in.
+``--robots`` only batches robot-epochs (larger is faster; the numbers change by float
+rounding only) but is part of a stored level's key: resume with the same value.
 
     python benchmarks/thesis_protocol.py --out runs/thesis --seeds 0,1,2 --workers 2
     python benchmarks/thesis_protocol.py --out runs/smoke --epochs 2 --epoch-steps 50 --seeds 0

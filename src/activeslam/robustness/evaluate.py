@@ -33,7 +33,7 @@ import json
 import math
 import time
 import zlib
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -44,6 +44,7 @@ import torch
 
 from activeslam.errors import ConfigError
 from activeslam.robustness.baselines import BASELINES, make_baseline
+from activeslam.robustness.level_cache import LevelCache, level_key
 from activeslam.robustness.monitor import UncertaintyMonitor
 from activeslam.robustness.perturbations import DEFAULT_LEVELS, NOISES, make_perturbation
 from activeslam.robustness.statistics import summarize
@@ -298,13 +299,45 @@ def _run_level_job(args):
     return run_level(*args)
 
 
-def _map_levels(jobs: list[tuple], workers: int) -> list[dict[str, Any]]:
-    if workers <= 1 or len(jobs) <= 1:
-        return [run_level(*j) for j in jobs]
-    with ProcessPoolExecutor(
-        max_workers=min(workers, len(jobs)), mp_context=get_context("spawn")
-    ) as pool:
-        return list(pool.map(_run_level_job, jobs))
+def _map_levels(
+    jobs: list[tuple], workers: int, cache: LevelCache | None = None
+) -> list[dict[str, Any]]:
+    """Run the levels (in ``workers`` processes), in job order. With a ``cache``, a level
+    stored under the same key is loaded instead, and each new one is stored as it ends."""
+    results: list[dict[str, Any] | None] = [None] * len(jobs)
+    keys = [level_key(j[0], j[1], j[2], j[3], j[4]) if cache else None for j in jobs]
+    todo = []
+    for i, job in enumerate(jobs):
+        hit = cache.load(_level_name(job), keys[i]) if cache else None
+        if hit is not None:
+            results[i] = hit
+        else:
+            todo.append(i)
+
+    def done(i: int, res: dict[str, Any]) -> None:
+        results[i] = res
+        if cache:
+            cache.store(_level_name(jobs[i]), keys[i], res)
+
+    if workers <= 1 or len(todo) <= 1:
+        for i in todo:
+            done(i, run_level(*jobs[i]))
+    else:
+        with ProcessPoolExecutor(
+            max_workers=min(workers, len(todo)), mp_context=get_context("spawn")
+        ) as pool:
+            futures = {pool.submit(_run_level_job, jobs[i]): i for i in todo}
+            for fut in as_completed(futures):
+                done(futures[fut], fut.result())
+    return results  # type: ignore[return-value]
+
+
+def _level_name(job: tuple) -> str:
+    """Cache name of a level job: its label, prefixed by the mode when that is not greedy
+    (so an override sweep's greedy calibration level and its own clean level both stay)."""
+    _, cfg, noise, level, _ = job
+    label = level_label(noise, level)
+    return label if cfg.mode == "greedy" else f"{cfg.mode}_{label}"
 
 
 # ------------------------------------------------------------- the sweep
@@ -381,16 +414,19 @@ def evaluate(
         threshold = None
         monitor = UncertaintyMonitor(cfg.monitor_percentile)
         calib = None
+        cache = None
+        if out is not None and not isinstance(checkpoint, torch.nn.Module):
+            cache = LevelCache(Path(out) / "levels")
         if calibrated:
             greedy = _replace(cfg, mode="greedy")
-            calib = run_level(checkpoint, greedy, "none", 0.0)
+            calib = _map_levels([(checkpoint, greedy, "none", 0.0, None)], 1, cache)[0]
             fit, _ = _split_clean(calib)
             threshold = monitor.fit(fit).threshold
         jobs = []
         if cfg.include_clean or not levels:
             jobs.append((checkpoint, cfg, "none", 0.0, threshold))
         jobs += [(checkpoint, cfg, noise, lv, threshold) for lv in levels]
-        results = _map_levels(jobs, workers)
+        results = _map_levels(jobs, workers, cache)
     finally:
         torch.set_num_threads(threads)
     kind = results[0]["kind"]

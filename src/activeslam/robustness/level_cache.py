@@ -1,0 +1,138 @@
+"""Finished evaluation levels on disk, so a killed sweep resumes where it stopped.
+
+A thesis-scale sweep is hours of compute (200 epochs of 1500 steps per level).
+:func:`~activeslam.robustness.evaluate` with an output directory stores every level
+as soon as it finishes, in ``OUT/levels/<label>.json`` (records, timing, the key)
+and ``OUT/levels/<label>.npz`` (frame variances, epochs, trajectory arrays). A rerun
+with the same arguments loads each stored level instead of running it again.
+
+A stored level is reused only if its *key* matches: everything that determines the
+level's numbers, i.e. the checkpoint (SHA-256 of ``model.safetensors`` and ``meta.json``) and
+the evaluation config without ``levels`` and ``include_clean`` (which only list the
+levels), plus the level itself and the override threshold. ``robots`` and ``threads``
+stay in the key: they change a level's numbers only by the float rounding of the batched
+network passes, but a resumed sweep should equal an uninterrupted one bit for bit. A level stored under another key is
+run again and overwritten. The ``.npz`` is written before the ``.json`` and both via
+a temporary file and a rename, so a kill mid-write leaves no level that looks complete.
+Pickles are never written or loaded.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["LevelCache", "level_key"]
+
+_FORMAT = 1
+_LISTING_FIELDS = ("levels", "include_clean")
+
+
+def _checkpoint_digest(checkpoint) -> str | None:
+    """SHA-256 of a checkpoint dir's weights and metadata; None for a baseline."""
+    root = Path(str(checkpoint))
+    files = [root / "model.safetensors", root / "meta.json"]
+    if not all(f.is_file() for f in files):
+        return None
+    h = hashlib.sha256()
+    for f in files:
+        with open(f, "rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                h.update(chunk)
+    return h.hexdigest()
+
+
+def level_key(checkpoint, cfg, noise: str, level: float, threshold: float | None) -> dict:
+    """Everything a level's numbers depend on (JSON-able)."""
+    config = {k: v for k, v in asdict(cfg).items() if k not in _LISTING_FIELDS}
+    digest = _checkpoint_digest(checkpoint)
+    return {
+        "format": _FORMAT,
+        "agent": digest if digest is not None else str(checkpoint),
+        "config": json.loads(json.dumps(config, default=str)),
+        "noise": noise,
+        "level": float(level),
+        "threshold": None if threshold is None else float(threshold),
+    }
+
+
+def _atomic(path: Path, write) -> None:
+    tmp = path.with_name(path.name + ".part")
+    write(tmp)
+    os.replace(tmp, path)
+
+
+class LevelCache:
+    """Stored results of finished levels under ``root`` (``OUT/levels``)."""
+
+    def __init__(self, root: str | Path):
+        self.root = Path(root)
+
+    def _paths(self, name: str) -> tuple[Path, Path]:
+        stem = name.replace(":", "_")
+        return self.root / f"{stem}.json", self.root / f"{stem}.npz"
+
+    def load(self, name: str, key: dict) -> dict[str, Any] | None:
+        """The stored result ``name`` if it exists and was made under ``key``, else None."""
+        jpath, npath = self._paths(name)
+        if not (jpath.is_file() and npath.is_file()):
+            return None
+        try:
+            doc = json.loads(jpath.read_text())
+        except json.JSONDecodeError:
+            return None
+        if doc.get("key") != key:
+            return None
+        res = doc["result"]
+        with np.load(npath, allow_pickle=False) as z:
+            res["frame_variance"] = z["frame_variance"]
+            res["frame_epoch"] = z["frame_epoch"]
+            traj = dict(doc["trajectory"])
+            for k in z.files:
+                if k.startswith("trajectory/"):
+                    traj[k.removeprefix("trajectory/")] = z[k]
+        res["trajectory"] = traj
+        return res
+
+    def store(self, name: str, key: dict, res: dict[str, Any]) -> None:
+        """Write one finished level (arrays first, then the JSON that marks it complete)."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        jpath, npath = self._paths(name)
+        traj = res.get("trajectory") or {}
+        arrays = {
+            "frame_variance": np.asarray(res["frame_variance"]),
+            "frame_epoch": np.asarray(res["frame_epoch"]),
+            **{f"trajectory/{k}": v for k, v in traj.items() if isinstance(v, np.ndarray)},
+        }
+        plain = {
+            k: v for k, v in res.items() if k not in ("frame_variance", "frame_epoch", "trajectory")
+        }
+
+        def write_npz(tmp: Path) -> None:
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(fh, **arrays)
+
+        _atomic(npath, write_npz)
+        doc = {
+            "key": key,
+            "result": plain,
+            "trajectory": {k: v for k, v in traj.items() if not isinstance(v, np.ndarray)},
+        }
+        _atomic(jpath, lambda tmp: tmp.write_text(json.dumps(_plain(doc))))
+
+
+def _plain(x):
+    """JSON-able copy (numpy scalars to Python; non-finite floats kept as JSON allows)."""
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.floating | np.integer | np.bool_):
+        return x.item()
+    return x

@@ -1,0 +1,105 @@
+"""A killed sweep resumes from its finished levels; stale levels are run again."""
+
+import importlib
+import json
+
+import numpy as np
+import pytest
+
+from activeslam.robustness import EvalConfig, evaluate
+
+# the module (the package re-exports the function ``evaluate`` under the same name)
+ev = importlib.import_module("activeslam.robustness.evaluate")
+
+TINY = dict(epochs=3, epoch_steps=12, robots=2, seed=5)
+
+
+def _strip(metrics):
+    return [{k: v for k, v in s.items() if k != "timing"} for s in metrics["levels"]]
+
+
+def _count_runs(monkeypatch) -> list[str]:
+    calls: list[str] = []
+    real = ev.run_level
+
+    def counting(checkpoint, cfg, noise, level, threshold=None):
+        calls.append(ev.level_label(noise, level))
+        return real(checkpoint, cfg, noise, level, threshold)
+
+    monkeypatch.setattr(ev, "run_level", counting)
+    return calls
+
+
+def test_resume_runs_only_the_missing_level(tiny_checkpoints, tmp_path, monkeypatch):
+    ck = tiny_checkpoints["bayes"]
+    cfg = EvalConfig(noise="gaussian", levels=(0.1, 0.5), **TINY)
+    full = evaluate(ck, cfg, tmp_path / "full")
+    out = tmp_path / "killed"
+    evaluate(ck, cfg, out)
+    # as if killed while the last level ran: its files are gone, a partial write is left
+    (out / "levels" / "gaussian_0.5.json").unlink()
+    (out / "levels" / "gaussian_0.5.json.part").write_text("{trunc")
+    (out / "metrics.json").unlink()
+    calls = _count_runs(monkeypatch)
+    resumed = evaluate(ck, cfg, out)
+    assert calls == ["gaussian:0.5"]
+    assert _strip(resumed) == _strip(full)
+    assert (out / "epochs.json").read_text() == (tmp_path / "full" / "epochs.json").read_text()
+    for a, b in zip(resumed["_results"], full["_results"], strict=True):
+        np.testing.assert_array_equal(a["frame_variance"], b["frame_variance"])
+        np.testing.assert_array_equal(a["trajectory"]["poses"], b["trajectory"]["poses"])
+    # a complete rerun runs nothing
+    calls.clear()
+    evaluate(ck, cfg, out, workers=2)
+    assert calls == []
+
+
+def test_levels_under_another_key_are_run_again(tiny_checkpoints, tmp_path, monkeypatch):
+    ck = tiny_checkpoints["det"]
+    out = tmp_path / "run"
+    evaluate(ck, EvalConfig(noise="gaussian", levels=(0.1,), **TINY), out)
+    calls = _count_runs(monkeypatch)
+    other_seed = EvalConfig(noise="gaussian", levels=(0.1,), **{**TINY, "seed": 6})
+    m = evaluate(ck, other_seed, out)
+    assert calls == ["clean", "gaussian:0.1"]
+    assert _strip(m) == _strip(evaluate(ck, other_seed))
+    # another checkpoint in the same directory: run again too
+    calls.clear()
+    evaluate(tiny_checkpoints["bayes"], other_seed, out)
+    assert calls == ["clean", "gaussian:0.1"]
+    stored = json.loads((out / "levels" / "clean.json").read_text())
+    assert stored["key"]["config"]["seed"] == 6
+
+
+def test_batch_size_changes_only_float_rounding(tiny_checkpoints, tmp_path, monkeypatch):
+    """robots only batches robot-epochs: each epoch's numbers stay up to the float rounding
+    of the batched network; being in the key, a new batch size runs the levels again."""
+    ck = tiny_checkpoints["bayes"]
+    one = evaluate(ck, EvalConfig(noise="gaussian", levels=(0.2,), **{**TINY, "robots": 1}))
+    three = EvalConfig(noise="gaussian", levels=(0.2,), **{**TINY, "robots": 3})
+    m = evaluate(ck, three, tmp_path / "r3")
+    for a, b in zip(m["_results"], one["_results"], strict=True):
+        for ra, rb in zip(a["records"], b["records"], strict=True):
+            assert {k: v for k, v in ra.items() if k != "variance"} == {
+                k: v for k, v in rb.items() if k != "variance"
+            }
+            assert ra["variance"] == pytest.approx(rb["variance"], rel=1e-4)
+    calls = _count_runs(monkeypatch)
+    evaluate(ck, EvalConfig(noise="gaussian", levels=(0.2,), **TINY), tmp_path / "r3")
+    assert calls == ["clean", "gaussian:0.2"]
+
+
+def test_override_sweep_keeps_its_calibration_level(tiny_checkpoints, tmp_path, monkeypatch):
+    ck = tiny_checkpoints["bayes"]
+    cfg = EvalConfig(noise="gaussian", levels=(0.5,), mode="override", threshold=None, **TINY)
+    first = evaluate(ck, cfg, tmp_path)
+    assert {p.name for p in (tmp_path / "levels").glob("*.json")} == {
+        "clean.json",
+        "override_clean.json",
+        "override_gaussian_0.5.json",
+    }
+    calls = _count_runs(monkeypatch)
+    again = evaluate(ck, cfg, tmp_path)
+    assert calls == []
+    assert again["override_threshold"] == first["override_threshold"]
+    assert _strip(again) == _strip(first)
