@@ -2,6 +2,7 @@
 
 import json
 import math
+from dataclasses import replace
 
 import pytest
 import torch
@@ -160,3 +161,41 @@ def test_resume_with_a_larger_budget_extends_the_run(tmp_path):
     assert keys == [
         (r["step"], "epoch" in r) for r in _rows(tmp_path / "y")
     ]  # no lost/duplicated rows
+
+
+@pytest.mark.parametrize("agent", ["bayes", "det"])
+def test_rollout_graph_trains_with_running_batch_norm(tmp_path, agent):
+    """The running statistics change between the rollout's kept forward passes."""
+    from activeslam.agents.config import NetworkConfig
+
+    a2c = A2CConfig(n_envs=2, n_steps=8, rollout_graph=True, objective="split")
+    cfg = _cfg(agent, steps=48, network=NetworkConfig(batch_norm="running"))
+    cfg = replace(cfg, a2c=a2c)
+    out = train(cfg, tmp_path / "r")
+    actor = load_actor(tmp_path / "r" / "checkpoint")
+    assert all(torch.isfinite(p).all() for p in actor.state_dict().values())
+    bn = [m for m in actor.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
+    # 16-step rollouts of 2 robots, 48 steps: 3 rollouts x 8 acting passes
+    assert int(bn[0].num_batches_tracked) == 24
+    assert math.isfinite(out["final_epoch"]["epoch/return_mean"])
+
+
+@pytest.mark.parametrize("agent", ["bayes", "det"])
+def test_rollout_graph_gives_the_recomputed_update(tmp_path, agent):
+    """Without dropout and with frozen batch norm the acting and training forward passes
+    are one function, so backpropagating through the rollout's own passes must give the
+    update of recomputing them (up to float rounding of the batch size)."""
+    from activeslam.agents.config import NetworkConfig
+
+    net = NetworkConfig(batch_norm="frozen", dropout=0.0)
+    rows = {}
+    for graph in (False, True):
+        cfg = _cfg(agent, steps=48, network=net)
+        a2c = A2CConfig(n_envs=2, n_steps=8, rollout_graph=graph, objective="split")
+        cfg = replace(cfg, a2c=a2c)
+        train(cfg, tmp_path / str(graph))
+        rows[graph] = [r for r in _rows(tmp_path / str(graph)) if "train/actor_loss" in r]
+    assert len(rows[True]) == len(rows[False]) == 3
+    for a, b in zip(rows[True], rows[False], strict=True):
+        for key in ("train/actor_loss", "train/value_loss", "train/grad_norm_actor"):
+            assert a[key] == pytest.approx(b[key], rel=1e-4, abs=1e-6), key

@@ -93,8 +93,10 @@ class A2CConfig:
     forward passes (one forward per sample less). Off by default: with batch norm the
     rollout batch is the N robots at one instant, whose statistics differ from the
     running ones, so the acting policy differs from the evaluated one (greedy actions
-    of the two agreed on 44% of frames on a 100k-step DET checkpoint). Off: act in
-    eval mode, recompute the batch in train mode at the update."""
+    of the two agreed on 44% of frames on a 100k-step DET checkpoint). With ``running``
+    batch norm every acting pass folds its N robots into the running statistics (N_steps
+    updates per rollout instead of one) and dropout acts on the rollout's actions too.
+    Off: act in eval mode, recompute the batch in train mode at the update."""
     variance_threshold: float = 0.3
     """tau of the uncertainty-aware override (thesis code), used by ``act(mode="override")``."""
 

@@ -69,7 +69,10 @@ class Actor(nn.Module):
 
     def _update_running_stats(self, module: nn.Module, inputs) -> None:
         """``batch_norm: running``: in training, fold the batch's statistics into the running
-        ones (no gradient), then normalise with the running ones, as in evaluation."""
+        ones (no gradient), then normalise with the running ones, as in evaluation.
+
+        The new statistics are new tensors, not in-place updates: a graph that is kept
+        across several forward passes (``a2c.rollout_graph``) saved the earlier ones."""
         if not self.training:
             return
         x = inputs[0]
@@ -78,8 +81,8 @@ class Actor(nn.Module):
             batch_mean = mean.mean(dim=(0, 2, 3))
             batch_var = mean.var(dim=(0, 2, 3), unbiased=True)
             mom = module.momentum if module.momentum is not None else 0.1
-            module.running_mean.mul_(1 - mom).add_(mom * batch_mean)
-            module.running_var.mul_(1 - mom).add_(mom * batch_var)
+            module.running_mean = module.running_mean * (1 - mom) + mom * batch_mean
+            module.running_var = module.running_var * (1 - mom) + mom * batch_var
             module.num_batches_tracked += 1
 
     def train(self, mode: bool = True) -> Actor:
