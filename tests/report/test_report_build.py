@@ -54,6 +54,9 @@ def test_report_tables_in_thesis_format(runs, tmp_path):
     # two seeds: mean ± CI half-width
     assert "±" in gauss["(Bay)Avg"][1] and "±" in gauss["(DET)Avg"][2]
     assert gauss["(forward)Avg"][0] == gauss["(forward)Avg"][2] != "-"
+    # AUROC of the other warning signals; the clean column is clean vs held-out clean
+    assert gauss["(Bay)AUROC H(mu)"][0].startswith("0.500")
+    assert gauss["(Bay)AUROC tr Sigma"][2] != "-" and gauss["(DET)AUROC H(mu)"][2] != "-"
     fgsm = _table_rows(md, "FGSM attacks (thesis Table 4.2)")
     assert fgsm["header"] == ["clean", "fgsm:0.05"] and "[" in fgsm["(Bay)Avg"][1]  # one seed: CI
     for row in THESIS_ROWS:

@@ -87,3 +87,35 @@ def test_cli_evaluate(tiny_checkpoints, tmp_path, capsys):
     assert "fgsm:0.05" in capsys.readouterr().out
     assert main(["evaluate", "--checkpoint", str(tmp_path), "--out", str(out)]) == 2
     assert main([*argv[:5], "--levels", "a,b", "--out", str(out)]) == 2
+
+
+def test_warning_signals_closed_form():
+    import math
+
+    import torch
+
+    from activeslam.robustness.evaluate import warning_signals
+    from activeslam.vdp import Gaussian
+
+    mu = torch.tensor([[0.5, 0.25, 0.25], [1.0, 0.0, 0.0]])
+    cov = torch.diag_embed(torch.tensor([[0.1, 0.2, 0.3], [0.0, 0.0, 0.0]]))
+    sig = warning_signals(Gaussian(mu, None, cov))
+    np.testing.assert_allclose(sig["entropy"], [1.5 * math.log(2), 0.0], atol=1e-9)
+    np.testing.assert_allclose(sig["trace"], [0.6, 0.0], atol=1e-7)
+    assert set(warning_signals(Gaussian(mu))) == {"entropy"}
+
+
+def test_signal_aurocs(tiny_checkpoints):
+    cfg = EvalConfig(noise="gaussian", levels=(0.5,), **TINY)
+    bay = evaluate(tiny_checkpoints["bayes"], cfg)
+    for s in bay["levels"]:
+        assert set(s["signal_auroc"]) == {"variance", "entropy", "trace"}
+        # the variance signal is the monitor's
+        assert s["signal_auroc"]["variance"] == pytest.approx(s["monitor"]["auroc"])
+        assert all(0.0 <= v <= 1.0 for v in s["signal_auroc"].values())
+    assert bay["levels"][0]["signal_auroc"] == {"variance": 0.5, "entropy": 0.5, "trace": 0.5}
+    det = evaluate(tiny_checkpoints["det"], cfg)
+    assert all(set(s["signal_auroc"]) == {"entropy"} for s in det["levels"])
+    h = det["_results"][1]["frame_signals"]["entropy"]
+    assert h.shape == det["_results"][1]["frame_variance"].shape
+    assert np.all((h >= 0) & (h <= np.log(3) + 1e-6))

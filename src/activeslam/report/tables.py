@@ -3,7 +3,8 @@
 Format (thesis): one column per noise level, rows ``Variance``, ``SNR``,
 ``(Bay)Max``, ``(Bay)Avg``, ``(DET)Max``, ``(DET)Avg``. We add a ``clean``
 column and rows for the median, collisions, coverage, the warning monitor
-(AUROC, detection at 1% false alarms), the override variant when evaluated, and
+(AUROC, detection at 1% false alarms), the AUROC of the other warning signals
+recorded (H(mu) for both agents, tr Sigma for Bayes), the override variant when evaluated, and
 the baselines (random, forward, frontier: their clean epoch returns and
 collisions, repeated in every column since they do not see the depth frame).
 
@@ -130,6 +131,14 @@ def _labels(runs: list[EvalRun], noise: str) -> list[str]:
     return clean + rest
 
 
+_SIGNALS = {"entropy": "H(mu)", "trace": "tr Sigma"}
+"""Warning signals beyond Sigma[a_hat, a_hat] with a row of their AUROC (when recorded)."""
+
+
+def _has_signal(run: EvalRun, name: str) -> bool:
+    return any(name in (s.get("signal_auroc") or {}) for s in run.metrics["levels"])
+
+
 def thesis_table(runs: list[EvalRun], noise: str) -> Table:
     """The table of ``noise`` from the evaluation runs (any agents, any seeds)."""
     agents_runs = [r for r in runs if r.noise == noise]
@@ -171,6 +180,12 @@ def thesis_table(runs: list[EvalRun], noise: str) -> Table:
                 3,
             )
         )
+    for agent in ("bayes", "det"):
+        rs = by_agent.get(agent, [])
+        names = [n for n in _SIGNALS if any(_has_signal(r, n) for r in rs)]
+        for name in names:
+            label = f"({_SHORT[agent]})AUROC {_SIGNALS[name]}"
+            rows.append((label, row(rs, lambda s, n=name: (s.get("signal_auroc") or {}).get(n)), 3))
     for agent in ("bayes+override", "det+override"):
         rs = by_agent.get(agent, [])
         if rs:

@@ -47,7 +47,7 @@ from activeslam.robustness.baselines import BASELINES, make_baseline
 from activeslam.robustness.level_cache import LevelCache, level_key
 from activeslam.robustness.monitor import UncertaintyMonitor
 from activeslam.robustness.perturbations import DEFAULT_LEVELS, NOISES, make_perturbation
-from activeslam.robustness.statistics import summarize
+from activeslam.robustness.statistics import auroc, summarize
 
 __all__ = ["EvalConfig", "evaluate", "eval_seed", "level_label", "run_level"]
 
@@ -121,6 +121,17 @@ def eval_seed(seed: int, noise: str, level: float, epoch: int) -> int:
     return int(np.random.SeedSequence([seed, key, epoch]).generate_state(1)[0] % (2**31 - 1))
 
 
+def warning_signals(pred) -> dict[str, np.ndarray]:
+    """Per-frame candidates for a warning signal from one forward pass (B frames):
+    ``entropy`` H(mu) = -sum_a mu_a log mu_a of the mean probabilities (any actor, the
+    non-Bayesian reference) and, for a Bayesian prediction, ``trace`` tr Sigma."""
+    mu = pred.mean.detach().double().clamp_min(1e-12)
+    out = {"entropy": (-(mu * mu.log()).sum(-1)).numpy()}
+    if pred.cov is not None:
+        out["trace"] = pred.cov.detach().double().diagonal(dim1=-2, dim2=-1).sum(-1).numpy()
+    return out
+
+
 # --------------------------------------------------------------- the agent
 def _load_agent(checkpoint):
     """(kind, policy): an Actor from a checkpoint dir, or a baseline by name."""
@@ -175,6 +186,7 @@ def run_level(
     records: list[dict[str, Any]] = []
     frame_var: list[np.ndarray] = []
     frame_epoch: list[np.ndarray] = []
+    frame_sig: dict[str, list[np.ndarray]] = {}
     trajectory: dict[str, Any] = {}
     envs: dict[int, Any] = {}
     t0 = time.perf_counter()
@@ -201,6 +213,7 @@ def run_level(
         frames = np.zeros(m, dtype=np.int64)
         var_steps = np.zeros((cfg.epoch_steps, m), dtype=np.float32)
         valid_steps = np.zeros((cfg.epoch_steps, m), dtype=bool)
+        sig_steps: dict[str, np.ndarray] = {}
         record = start == 0
         poses, collided_at, sample = [], [], None
         for t in range(cfg.epoch_steps):
@@ -221,6 +234,10 @@ def run_level(
                     else:
                         a_hat = pred.mean.argmax(-1, keepdim=True)
                         var_pred = v_all.gather(-1, a_hat).squeeze(-1).double().numpy()
+                    for name, value in warning_signals(pred).items():
+                        sig_steps.setdefault(
+                            name, np.zeros((cfg.epoch_steps, m), dtype=np.float32)
+                        )[t] = value
                 actions = choice.actions.numpy()
                 over = choice.overridden.numpy()
                 snr = np.asarray(snr_db(x.numpy(), n.numpy(), axis=(1, 2, 3)), dtype=np.float64)
@@ -261,6 +278,8 @@ def run_level(
             vj = var_steps[valid_steps[:, j], j]
             frame_var.append(vj)
             frame_epoch.append(np.full(vj.size, e, dtype=np.int32))
+            for name, steps in sig_steps.items():
+                frame_sig.setdefault(name, []).append(steps[valid_steps[:, j], j])
             records.append(
                 {
                     "label": label,
@@ -290,6 +309,7 @@ def run_level(
         "records": records,
         "frame_variance": np.concatenate(frame_var) if frame_var else np.zeros(0, np.float32),
         "frame_epoch": np.concatenate(frame_epoch) if frame_epoch else np.zeros(0, np.int32),
+        "frame_signals": {k: np.concatenate(v) for k, v in frame_sig.items()},
         "trajectory": trajectory,
         "timing": {"seconds": wall, "env_steps": n_steps, "steps_per_s": n_steps / max(wall, 1e-9)},
     }
@@ -341,12 +361,31 @@ def _level_name(job: tuple) -> str:
 
 
 # ------------------------------------------------------------- the sweep
-def _split_clean(res: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-    """Clean frames for calibration (even epochs) and held out (odd epochs)."""
-    v, e = res["frame_variance"], res["frame_epoch"]
+def _split_clean(res: dict[str, Any], v: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Clean frames (of the variance, or of the per-frame array ``v``) for calibration
+    (even epochs) and held out (odd epochs)."""
+    e = res["frame_epoch"]
+    v = res["frame_variance"] if v is None else v
     if np.unique(e).size >= 2:
         return v[e % 2 == 0], v[e % 2 == 1]
     return v[0::2], v[1::2]
+
+
+def _signal_aurocs(clean: dict[str, Any], res: dict[str, Any]) -> dict[str, float]:
+    """AUROC of each warning signal (``variance`` = Sigma[a_hat, a_hat] for a Bayesian
+    agent, plus :func:`warning_signals`): held-out clean frames vs the level's frames
+    (the clean level against its own held-out frames: 0.5)."""
+    signals = {}
+    if res["kind"] == "bayes":
+        signals["variance"] = (clean["frame_variance"], res["frame_variance"])
+    for name, v in (clean.get("frame_signals") or {}).items():
+        if name in (res.get("frame_signals") or {}):
+            signals[name] = (v, res["frame_signals"][name])
+    out = {}
+    for name, (v_clean, v_level) in signals.items():
+        _, held = _split_clean(clean, v_clean)
+        out[name] = auroc(held, held if res["noise"] == "none" else v_level)
+    return out
 
 
 def _summary(res: dict[str, Any], seed: int) -> dict[str, Any]:
@@ -432,6 +471,9 @@ def evaluate(
     kind = results[0]["kind"]
     clean = calib or next((r for r in results if r["noise"] == "none"), None)
     summaries = [_summary(r, cfg.seed) for r in results]
+    if clean is not None and kind in ("bayes", "det"):
+        for s, r in zip(summaries, results, strict=True):
+            s["signal_auroc"] = _signal_aurocs(clean, r)
     monitor_info = None
     if kind == "bayes" and clean is not None:
         fit, held = _split_clean(clean)
@@ -487,6 +529,11 @@ def _write(out: Path, metrics: dict[str, Any], results: list[dict[str, Any]]) ->
         out / "frames.npz",
         **{f"variance/{r['label']}": r["frame_variance"] for r in results},
         **{f"epoch/{r['label']}": r["frame_epoch"] for r in results},
+        **{
+            f"{name}/{r['label']}": v
+            for r in results
+            for name, v in (r.get("frame_signals") or {}).items()
+        },
     )
     tdir = out / "trajectories"
     tdir.mkdir(exist_ok=True)

@@ -30,7 +30,8 @@ import numpy as np
 
 __all__ = ["LevelCache", "level_key"]
 
-_FORMAT = 1
+_FORMAT = 2
+"""2: levels also store the per-frame warning signals (``frame_signals``)."""
 _LISTING_FIELDS = ("levels", "include_clean")
 
 
@@ -94,10 +95,14 @@ class LevelCache:
             res["frame_variance"] = z["frame_variance"]
             res["frame_epoch"] = z["frame_epoch"]
             traj = dict(doc["trajectory"])
+            signals = {}
             for k in z.files:
                 if k.startswith("trajectory/"):
                     traj[k.removeprefix("trajectory/")] = z[k]
+                elif k.startswith("signals/"):
+                    signals[k.removeprefix("signals/")] = z[k]
         res["trajectory"] = traj
+        res["frame_signals"] = signals
         return res
 
     def store(self, name: str, key: dict, res: dict[str, Any]) -> None:
@@ -109,10 +114,10 @@ class LevelCache:
             "frame_variance": np.asarray(res["frame_variance"]),
             "frame_epoch": np.asarray(res["frame_epoch"]),
             **{f"trajectory/{k}": v for k, v in traj.items() if isinstance(v, np.ndarray)},
+            **{f"signals/{k}": np.asarray(v) for k, v in (res.get("frame_signals") or {}).items()},
         }
-        plain = {
-            k: v for k, v in res.items() if k not in ("frame_variance", "frame_epoch", "trajectory")
-        }
+        arrays_in = ("frame_variance", "frame_epoch", "frame_signals", "trajectory")
+        plain = {k: v for k, v in res.items() if k not in arrays_in}
 
         def write_npz(tmp: Path) -> None:
             with open(tmp, "wb") as fh:
