@@ -293,3 +293,36 @@ def test_channel_second_gradcheck(gen):
     torch.testing.assert_close(
         _ChannelSecond.apply(mu, v), torch.addcmul(v, mu, mu).sum(1, keepdim=True)
     )
+
+
+@pytest.mark.parametrize("fuse", [False, True])
+def test_mean_only_backward_skips_the_variance_graph(fuse, gen):
+    """A loss of the mean alone: the hand-written backwards get None for the variance and
+    pass None on, so the weight means get the gradients of autograd through plain ops and
+    no rho gets a gradient (plain ops never reach rho from the mean either)."""
+    torch.manual_seed(8)
+    net = thesis_code_actor(n_actions=3).double()
+    for m in net.modules():
+        if isinstance(m, VDPConv2d | VDPLinear):
+            m.rho.data.uniform_(-4.0, -2.0)
+    x = torch.rand(4, 1, 32, 32, generator=gen, dtype=torch.float64) * 5
+    plain = copy.deepcopy(net)
+    plain.fuse = False
+    for m in plain.modules():
+        if isinstance(m, VDPELU):
+            m.fast_path = False  # autograd through the elementwise ops
+    net.fuse = fuse
+    net.fuse_min_pixels = 0
+    grads = []
+    for model in (net, plain):
+        model.train()
+        torch.manual_seed(9)  # same dropout draws
+        out = model(x)
+        (out.mean * torch.arange(1.0, 4.0, dtype=torch.float64)).sum().backward()
+        grads.append(dict(model.named_parameters()))
+    for name, p in grads[1].items():
+        q = grads[0][name]
+        if name.endswith("rho"):
+            assert p.grad is None and q.grad is None, name
+        else:
+            torch.testing.assert_close(q.grad, p.grad, rtol=1e-9, atol=1e-12, msg=name)

@@ -68,10 +68,15 @@ class _Elu1Taylor(torch.autograd.Function):
     g = elu'(mu) = min(elu(mu) + 1, 1) = e^min(mu, 0). d/dmu (v g^2) = 2 v g^2 1[mu < 0].
     Same values as autograd through the ops, but no comparison / ``where`` kernels (slow on
     CPU): about half the elementwise time of a training step's ELU.
+
+    A backward pass whose loss does not reach one of the outputs (e.g. a loss of the mean
+    alone) gets None for it and skips that output's part: the variance graph above is then
+    not walked with zeros, and parameters reached only through it get no ``.grad``.
     """
 
     @staticmethod
     def forward(ctx, mu: Tensor, v: Tensor) -> tuple[Tensor, Tensor]:
+        ctx.set_materialize_grads(False)
         y = F.elu(mu)
         g = (y + 1.0).clamp(max=1.0)
         g2 = g * g
@@ -79,12 +84,14 @@ class _Elu1Taylor(torch.autograd.Function):
         return y, v * g2
 
     @staticmethod
-    def backward(ctx, dy: Tensor, dv_out: Tensor):
+    def backward(ctx, dy: Tensor | None, dv_out: Tensor | None):
         mu, v, g, g2 = ctx.saved_tensors
+        if dv_out is None:
+            return (None if dy is None else dy * g), None
         dv = dv_out * g2
         # 2 v dv' g^2 where mu < 0, else 0 (threshold_backward keeps entries where -mu > 0)
         curv = torch.ops.aten.threshold_backward(dv * v * 2.0, -mu, 0.0)
-        return torch.addcmul(curv, dy, g), dv
+        return (curv if dy is None else torch.addcmul(curv, dy, g)), dv
 
 
 class VDPELU(_Taylor):

@@ -50,12 +50,15 @@ class _ChannelSecond(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, mu: Tensor, v: Tensor) -> Tensor:
+        ctx.set_materialize_grads(False)
         ctx.save_for_backward(mu)
         ctx.v_shape = v.shape
         return torch.addcmul(v, mu, mu).sum(1, keepdim=True)
 
     @staticmethod
-    def backward(ctx, g: Tensor):
+    def backward(ctx, g: Tensor | None):
+        if g is None:  # the loss does not reach the variance
+            return None, None
         (mu,) = ctx.saved_tensors
         dmu = mu * (g * 2.0) if ctx.needs_input_grad[0] else None
         dv = g.expand(ctx.v_shape) if ctx.needs_input_grad[1] else None

@@ -161,6 +161,7 @@ class _Elu1PooledVar(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, y: Tensor, vp: Tensor, flat: Tensor, tap: _Tap) -> Tensor:
+        ctx.set_materialize_grads(False)
         yp, g2 = _pooled_elu1_g2(y, flat, vp.shape)
         ctx.save_for_backward(vp, yp, g2)
         ctx.tap = tap
@@ -169,7 +170,9 @@ class _Elu1PooledVar(torch.autograd.Function):
 
     @staticmethod
     @once_differentiable
-    def backward(ctx, dout: Tensor):
+    def backward(ctx, dout: Tensor | None):
+        if dout is None:  # the loss does not reach the variance: nothing to tap
+            return None, None, None, None
         vp, yp, g2 = ctx.saved_tensors
         dv = dout * g2
         if ctx.needs_input_grad[0]:
