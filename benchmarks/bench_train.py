@@ -55,6 +55,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
+    if args.repeats < 1:
+        parser.error("--repeats must be >= 1")
     steps = 1024 if args.quick else args.steps
     result = {
         "benchmark": "train",
@@ -70,8 +72,8 @@ def main() -> None:
         for agent in ("det", "bayes"):
             for name, change in variants.items():
                 cfg = preset("thesis", agent=agent)
-                if args.config:
-                    cfg = update_from_yaml(cfg, args.config)
+                if args.config:  # the loop's agent wins over an ``agent:`` in the file
+                    cfg = replace(update_from_yaml(cfg, args.config), agent=agent)
                 a2c = from_dict(A2CConfig, {**to_dict(cfg.a2c), "n_envs": args.n_envs, **change})
                 cfg = replace(
                     cfg, steps=steps, epoch_steps=max(16, steps // args.n_envs), progress=False,

@@ -94,7 +94,7 @@ def test_override_sweep_keeps_its_calibration_level(tiny_checkpoints, tmp_path, 
     cfg = EvalConfig(noise="gaussian", levels=(0.5,), mode="override", threshold=None, **TINY)
     first = evaluate(ck, cfg, tmp_path)
     assert {p.name for p in (tmp_path / "levels").glob("*.json")} == {
-        "clean.json",
+        "calibration_clean.json",
         "override_clean.json",
         "override_gaussian_0.5.json",
     }
@@ -103,3 +103,28 @@ def test_override_sweep_keeps_its_calibration_level(tiny_checkpoints, tmp_path, 
     assert calls == []
     assert again["override_threshold"] == first["override_threshold"]
     assert _strip(again) == _strip(first)
+
+
+def test_workers_resume_and_broken_files_count_as_missing(tiny_checkpoints, tmp_path, monkeypatch):
+    ck = tiny_checkpoints["det"]
+    cfg = EvalConfig(noise="gaussian", levels=(0.1, 0.3, 0.5), **TINY)
+    full = evaluate(ck, cfg, tmp_path / "full")
+    out = tmp_path / "run"
+    evaluate(ck, cfg, out)
+    levels = out / "levels"
+    (levels / "gaussian_0.1.json").unlink()  # killed before this level finished
+    (levels / "gaussian_0.3.npz").write_bytes(b"PK\x03\x04 truncated")  # a corrupt archive
+    # arrays of another key next to this JSON (as if killed between two stores)
+    other = EvalConfig(noise="gaussian", levels=(0.5,), **{**TINY, "seed": 9})
+    evaluate(ck, other, tmp_path / "other")
+    (levels / "gaussian_0.5.npz").write_bytes(
+        (tmp_path / "other/levels/gaussian_0.5.npz").read_bytes()
+    )
+    resumed = evaluate(ck, cfg, out, workers=2)  # the three levels run again, in the pool
+    assert _strip(resumed) == _strip(full)
+    for a, b in zip(resumed["_results"], full["_results"], strict=True):
+        np.testing.assert_array_equal(a["frame_variance"], b["frame_variance"])
+        np.testing.assert_array_equal(a["frame_signals"]["entropy"], b["frame_signals"]["entropy"])
+    calls = _count_runs(monkeypatch)
+    evaluate(ck, cfg, out)
+    assert calls == []

@@ -320,15 +320,18 @@ def _run_level_job(args):
 
 
 def _map_levels(
-    jobs: list[tuple], workers: int, cache: LevelCache | None = None
+    jobs: list[tuple], workers: int, cache: LevelCache | None = None, names=None
 ) -> list[dict[str, Any]]:
     """Run the levels (in ``workers`` processes), in job order. With a ``cache``, a level
-    stored under the same key is loaded instead, and each new one is stored as it ends."""
+    stored under the same key is loaded instead, and each new one is stored as it ends
+    (under ``names``, default :func:`_level_name`); if a level fails, the others finish
+    and are stored before the error is raised."""
+    names = names or [_level_name(j) for j in jobs]
     results: list[dict[str, Any] | None] = [None] * len(jobs)
     keys = [level_key(j[0], j[1], j[2], j[3], j[4]) if cache else None for j in jobs]
     todo = []
-    for i, job in enumerate(jobs):
-        hit = cache.load(_level_name(job), keys[i]) if cache else None
+    for i in range(len(jobs)):
+        hit = cache.load(names[i], keys[i]) if cache else None
         if hit is not None:
             results[i] = hit
         else:
@@ -337,7 +340,7 @@ def _map_levels(
     def done(i: int, res: dict[str, Any]) -> None:
         results[i] = res
         if cache:
-            cache.store(_level_name(jobs[i]), keys[i], res)
+            cache.store(names[i], keys[i], res)
 
     if workers <= 1 or len(todo) <= 1:
         for i in todo:
@@ -347,14 +350,20 @@ def _map_levels(
             max_workers=min(workers, len(todo)), mp_context=get_context("spawn")
         ) as pool:
             futures = {pool.submit(_run_level_job, jobs[i]): i for i in todo}
+            failure: BaseException | None = None
             for fut in as_completed(futures):
-                done(futures[fut], fut.result())
+                try:
+                    done(futures[fut], fut.result())
+                except Exception as exc:  # keep (and store) the other levels, then raise
+                    failure = failure or exc
+            if failure is not None:
+                raise failure
     return results  # type: ignore[return-value]
 
 
 def _level_name(job: tuple) -> str:
     """Cache name of a level job: its label, prefixed by the mode when that is not greedy
-    (so an override sweep's greedy calibration level and its own clean level both stay)."""
+    (an override sweep's greedy calibration level is stored as ``calibration_clean``)."""
     _, cfg, noise, level, _ = job
     label = level_label(noise, level)
     return label if cfg.mode == "greedy" else f"{cfg.mode}_{label}"
@@ -458,7 +467,8 @@ def evaluate(
             cache = LevelCache(Path(out) / "levels")
         if calibrated:
             greedy = _replace(cfg, mode="greedy")
-            calib = _map_levels([(checkpoint, greedy, "none", 0.0, None)], 1, cache)[0]
+            calib_job = (checkpoint, greedy, "none", 0.0, None)
+            calib = _map_levels([calib_job], 1, cache, names=["calibration_clean"])[0]
             fit, _ = _split_clean(calib)
             threshold = monitor.fit(fit).threshold
         jobs = []

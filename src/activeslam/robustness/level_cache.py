@@ -12,9 +12,14 @@ the evaluation config without ``levels`` and ``include_clean`` (which only list 
 levels), plus the level itself and the override threshold. ``robots`` and ``threads``
 stay in the key: they change a level's numbers only by the float rounding of the batched
 network passes, but a resumed sweep should equal an uninterrupted one bit for bit. A level stored under another key is
-run again and overwritten. The ``.npz`` is written before the ``.json`` and both via
-a temporary file and a rename, so a kill mid-write leaves no level that looks complete.
-Pickles are never written or loaded.
+run again and overwritten. A store removes the old ``.json`` first, then writes the
+``.npz`` (with a hash of the key inside) and the ``.json``, each via a temporary file and
+a rename, so a kill mid-write leaves no level that looks complete; unreadable files count
+as missing. Pickles are never written or loaded.
+
+The key does not cover the code: a level stored by another commit (recorded in the
+``.json``) is reused with a warning, so a long sweep can resume after a change that does
+not touch its numbers. After one that does, use a fresh ``OUT``.
 """
 
 from __future__ import annotations
@@ -22,7 +27,11 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import subprocess
+import warnings
+import zipfile
 from dataclasses import asdict
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -63,6 +72,27 @@ def level_key(checkpoint, cfg, noise: str, level: float, threshold: float | None
     }
 
 
+def _key_sha(key: dict) -> str:
+    return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()
+
+
+@lru_cache(maxsize=1)
+def code_version() -> dict[str, str | None]:
+    """The package version and, in a git checkout, its commit (provenance of a level)."""
+    from activeslam import __version__
+
+    commit = None
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
+            text=True, timeout=10, check=False,
+        )  # fmt: skip
+        commit = (out.stdout.strip() or None) if out.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return {"activeslam": __version__, "commit": commit}
+
+
 def _atomic(path: Path, write) -> None:
     tmp = path.with_name(path.name + ".part")
     write(tmp)
@@ -86,21 +116,31 @@ class LevelCache:
             return None
         try:
             doc = json.loads(jpath.read_text())
-        except json.JSONDecodeError:
-            return None
-        if doc.get("key") != key:
-            return None
-        res = doc["result"]
-        with np.load(npath, allow_pickle=False) as z:
-            res["frame_variance"] = z["frame_variance"]
-            res["frame_epoch"] = z["frame_epoch"]
-            traj = dict(doc["trajectory"])
-            signals = {}
-            for k in z.files:
-                if k.startswith("trajectory/"):
-                    traj[k.removeprefix("trajectory/")] = z[k]
-                elif k.startswith("signals/"):
-                    signals[k.removeprefix("signals/")] = z[k]
+            if doc.get("key") != key:
+                return None
+            res = doc["result"]
+            with np.load(npath, allow_pickle=False) as z:
+                # arrays of another key next to this JSON (a kill between two stores)
+                if "key_sha" in z.files and str(z["key_sha"]) != _key_sha(key):
+                    return None
+                res["frame_variance"] = z["frame_variance"]
+                res["frame_epoch"] = z["frame_epoch"]
+                traj = dict(doc["trajectory"])
+                signals = {}
+                for k in z.files:
+                    if k.startswith("trajectory/"):
+                        traj[k.removeprefix("trajectory/")] = z[k]
+                    elif k.startswith("signals/"):
+                        signals[k.removeprefix("signals/")] = z[k]
+        except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile):
+            return None  # unreadable: run the level again
+        code = doc.get("code")
+        if code is not None and code != code_version():
+            warnings.warn(
+                f"{jpath}: reusing a level stored by activeslam {code}, running "
+                f"{code_version()} (the key covers checkpoint and config, not the code)",
+                stacklevel=2,
+            )
         res["trajectory"] = traj
         res["frame_signals"] = signals
         return res
@@ -115,6 +155,7 @@ class LevelCache:
             "frame_epoch": np.asarray(res["frame_epoch"]),
             **{f"trajectory/{k}": v for k, v in traj.items() if isinstance(v, np.ndarray)},
             **{f"signals/{k}": np.asarray(v) for k, v in (res.get("frame_signals") or {}).items()},
+            "key_sha": np.asarray(_key_sha(key)),
         }
         arrays_in = ("frame_variance", "frame_epoch", "frame_signals", "trajectory")
         plain = {k: v for k, v in res.items() if k not in arrays_in}
@@ -123,9 +164,11 @@ class LevelCache:
             with open(tmp, "wb") as fh:
                 np.savez_compressed(fh, **arrays)
 
+        jpath.unlink(missing_ok=True)  # never an old JSON next to new arrays
         _atomic(npath, write_npz)
         doc = {
             "key": key,
+            "code": code_version(),
             "result": plain,
             "trajectory": {k: v for k, v in traj.items() if not isinstance(v, np.ndarray)},
         }
