@@ -199,3 +199,26 @@ def test_rollout_graph_gives_the_recomputed_update(tmp_path, agent):
     for a, b in zip(rows[True], rows[False], strict=True):
         for key in ("train/actor_loss", "train/value_loss", "train/grad_norm_actor"):
             assert a[key] == pytest.approx(b[key], rel=1e-4, abs=1e-6), key
+
+
+def test_variance_every_changes_only_the_logged_variance(tmp_path):
+    """Acting on a mean-only forward between the logged steps gives the same actions and
+    weights; only epoch/action_variance (a subsample mean) and timing differ."""
+    rows, weights = {}, {}
+    for every in (1, 4):
+        cfg = _cfg("bayes", steps=48)
+        cfg = replace(cfg, a2c=replace(cfg.a2c, variance_every=every))
+        train(cfg, tmp_path / str(every))
+        rows[every] = _rows(tmp_path / str(every))
+        weights[every] = load_actor(tmp_path / str(every) / "checkpoint").state_dict()
+    for k in weights[1]:
+        assert torch.equal(weights[1][k], weights[4][k]), k
+    drop = {"epoch/action_variance"}
+    assert [{k: v for k, v in r.items() if k not in drop} for r in rows[1]] == [
+        {k: v for k, v in r.items() if k not in drop} for r in rows[4]
+    ]
+    sub = [r["epoch/action_variance"] for r in rows[4] if "epoch/action_variance" in r]
+    full = [r["epoch/action_variance"] for r in rows[1] if "epoch/action_variance" in r]
+    assert sub and all(v > 0 and math.isfinite(v) for v in sub) and sub != full
+    with pytest.raises(Exception, match="variance_every"):
+        A2CConfig(variance_every=0)

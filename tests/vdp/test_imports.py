@@ -5,7 +5,10 @@ from pathlib import Path
 
 import activeslam.vdp as vdp
 
-ALLOWED_TOP = {"torch", "numpy", "math", "collections", "typing", "__future__", "activeslam"}
+ALLOWED_TOP = {
+    "torch", "numpy", "math", "collections", "typing", "__future__", "contextlib", "contextvars",
+    "activeslam",
+}  # fmt: skip
 
 
 def test_vdp_imports_only_itself_torch_numpy_math():

@@ -97,6 +97,12 @@ class A2CConfig:
     batch norm every acting pass folds its N robots into the running statistics (N_steps
     updates per rollout instead of one) and dropout acts on the rollout's actions too.
     Off: act in eval mode, recompute the batch in train mode at the update."""
+    variance_every: int = 1
+    """Bayes: compute the acting Sigma (for the logged action variance) on every k-th step
+    of a rollout only (its first, k + 1-th, ...); the other steps act on a mean-only
+    forward (``activeslam.vdp.mean_only``): the same mu bit for bit, so the same actions
+    and the same training, for about the cost of the DET actor. ``epoch/action_variance``
+    is then the mean over those steps' frames. 1: every step (exact log)."""
     variance_threshold: float = 0.3
     """tau of the uncertainty-aware override (thesis code), used by ``act(mode="override")``."""
 
@@ -107,6 +113,8 @@ class A2CConfig:
             raise ConfigError(f"a2c.optimizer: {self.optimizer!r} is not thesis or adam")
         if self.n_envs < 1 or self.n_steps < 1:
             raise ConfigError("a2c.n_envs and a2c.n_steps must be >= 1")
+        if self.variance_every < 1:
+            raise ConfigError(f"a2c.variance_every must be >= 1, got {self.variance_every}")
         if not 0.0 <= self.gamma <= 1.0:
             raise ConfigError(f"a2c.gamma must lie in [0, 1], got {self.gamma}")
 

@@ -32,7 +32,7 @@ from activeslam.agents.policy import Actor
 from activeslam.agents.rollout import RolloutBuffer
 from activeslam.config import from_dict, save_yaml, to_dict
 from activeslam.errors import CheckpointError, ConfigError
-from activeslam.vdp import Gaussian
+from activeslam.vdp import Gaussian, mean_only
 
 __all__ = ["A2CTrainer", "train", "epoch_seed", "load_actor"]
 
@@ -73,6 +73,7 @@ class _EpochStats:
     collisions: np.ndarray
     variance_sum: float = 0.0
     variance_n: int = 0
+    frames: int = 0
     d_opt_sum: float = 0.0
     coverage: np.ndarray | None = None
     episode_returns: list | None = None
@@ -215,7 +216,8 @@ class A2CTrainer:
             obs_list, next_obs_list, preds = [], [], []
             keep_graph = a2c.rollout_graph and n >= 2
             self.actor.train(keep_graph)
-            for _ in range(horizon):
+            for k in range(horizon):
+                with_var = k % a2c.variance_every == 0 or not self.actor.bayesian
                 if keep_graph:
                     pred = self.actor(obs_t)
                     preds.append(pred)
@@ -223,7 +225,10 @@ class A2CTrainer:
                         pred, "sample", self.generator, a2c.variance_threshold
                     )
                 else:
-                    choice = self.actor.act(obs_t, "sample", self.generator, a2c.variance_threshold)
+                    with mean_only(not with_var):  # same mu, no Sigma
+                        choice = self.actor.act(
+                            obs_t, "sample", self.generator, a2c.variance_threshold
+                        )
                 actions = choice.actions.numpy()
                 next_obs, rewards, term, trunc, info = self.env.step(actions)
                 next_t = self._obs_tensor(next_obs)
@@ -233,8 +238,10 @@ class A2CTrainer:
                 # epoch statistics (autoreset steps have reward 0 and are skipped)
                 stats.returns += np.where(valid, rewards, 0.0)
                 stats.collisions += (term & valid).astype(int)
-                stats.variance_sum += float(choice.variance[torch.from_numpy(valid)].sum())
-                stats.variance_n += int(valid.sum())
+                if with_var or keep_graph:
+                    stats.variance_sum += float(choice.variance[torch.from_numpy(valid)].sum())
+                    stats.variance_n += int(valid.sum())
+                stats.frames += int(valid.sum())
                 if "d_opt" in info:
                     stats.d_opt_sum += float(np.sum(np.where(valid, info["d_opt"], 0.0)))
                 if "coverage" in info:
@@ -269,7 +276,7 @@ class A2CTrainer:
             "epoch/return_min": float(stats.returns.min()),
             "epoch/collisions": float(stats.collisions.mean()),
             "epoch/coverage": float(stats.coverage.mean()),
-            "epoch/d_opt": stats.d_opt_sum / max(1, stats.variance_n),
+            "epoch/d_opt": stats.d_opt_sum / max(1, stats.frames),
             "epoch/action_variance": stats.variance_sum / max(1, stats.variance_n),
             "episode/return_mean": float(np.mean(stats.episode_returns))
             if stats.episode_returns

@@ -22,6 +22,7 @@ from activeslam.vdp.flatten import VDPFlatten
 from activeslam.vdp.gaussian import Gaussian, as_gaussian
 from activeslam.vdp.linear import VDPLinear
 from activeslam.vdp.losses import elbo, elbo_loss, gaussian_nll, kl_divergence
+from activeslam.vdp.mean_only import mean_only, mean_only_active
 from activeslam.vdp.normalization import VDPBatchNorm2d
 from activeslam.vdp.pooling import VDPMaxPool2d
 from activeslam.vdp.posterior import VariationalLayer
@@ -50,6 +51,8 @@ __all__ = [
     "elbo_loss",
     "gaussian_nll",
     "kl_divergence",
+    "mean_only",
+    "mean_only_active",
     "thesis_code_actor",
     "thesis_text_actor",
 ]

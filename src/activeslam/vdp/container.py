@@ -16,6 +16,7 @@ from activeslam.vdp.fused import (
 )
 from activeslam.vdp.gaussian import Gaussian, as_gaussian
 from activeslam.vdp.losses import kl_divergence
+from activeslam.vdp.mean_only import mean_only_active
 
 
 class VDPSequential(nn.Sequential):
@@ -38,19 +39,18 @@ class VDPSequential(nn.Sequential):
     def forward(self, x: Gaussian | Tensor) -> Gaussian:  # type: ignore[override]
         x = as_gaussian(x)
         layers = list(self)
+        fuse = self.fuse and not mean_only_active()  # mean only: the plain layers are cheaper
         i = 0
         while i < len(layers):
             if (
-                self.fuse
+                fuse
                 and i + 4 <= len(layers)
                 and x.mean.shape[-2:].numel() >= self.fuse_min_pixels
                 and fusable(*layers[i : i + 4])
             ):
                 x = conv_act_bn_pool(*layers[i : i + 4], x)
                 i += 4
-            elif (
-                self.fuse and i + 2 <= len(layers) and fusable_flatten_linear(*layers[i : i + 2], x)
-            ):
+            elif fuse and i + 2 <= len(layers) and fusable_flatten_linear(*layers[i : i + 2], x):
                 x = flatten_linear(*layers[i : i + 2], x)
                 i += 2
             else:

@@ -37,6 +37,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from activeslam.vdp.gaussian import Gaussian, as_gaussian, symmetrize
+from activeslam.vdp.mean_only import mean_only_active
 from activeslam.vdp.posterior import VariationalLayer
 
 
@@ -158,7 +159,7 @@ class VDPConv2d(nn.Conv2d, VariationalLayer):
     # -- forward -------------------------------------------------------------------------
     def forward(self, x: Gaussian | Tensor) -> Gaussian:  # type: ignore[override]
         x = as_gaussian(x)
-        if self.rho is None:
+        if self.rho is None or mean_only_active():
             return Gaussian(self._conv(x.mean, self.weight, self.bias))
         if self.spatial:
             return self._forward_spatial(x)

@@ -20,6 +20,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from activeslam.vdp.gaussian import Gaussian, as_gaussian, symmetrize
+from activeslam.vdp.mean_only import mean_only_active
 from activeslam.vdp.posterior import VariationalLayer
 
 
@@ -62,7 +63,7 @@ class VDPLinear(nn.Linear, VariationalLayer):
         x = as_gaussian(x)
         mu, M = x.mean, self.weight
         mean = F.linear(mu, M, self.bias)
-        if self.rho is None:
+        if self.rho is None or mean_only_active():
             return Gaussian(mean)
         s = F.softplus(self.rho)
         # E[x_k^2] = diag(Sigma)_k + mu_k^2
