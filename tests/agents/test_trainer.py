@@ -175,7 +175,7 @@ def test_rollout_graph_trains_with_running_batch_norm(tmp_path, agent):
     actor = load_actor(tmp_path / "r" / "checkpoint")
     assert all(torch.isfinite(p).all() for p in actor.state_dict().values())
     bn = [m for m in actor.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
-    # 16-step rollouts of 2 robots, 48 steps: 3 rollouts x 8 acting passes
+    # 48 env-steps of 2 robots in 8-step rollouts: 3 rollouts x 8 acting passes
     assert int(bn[0].num_batches_tracked) == 24
     assert math.isfinite(out["final_epoch"]["epoch/return_mean"])
 
@@ -188,13 +188,16 @@ def test_rollout_graph_gives_the_recomputed_update(tmp_path, agent):
     from activeslam.agents.config import NetworkConfig
 
     net = NetworkConfig(batch_norm="frozen", dropout=0.0)
-    rows = {}
+    rows, weights = {}, {}
     for graph in (False, True):
         cfg = _cfg(agent, steps=48, network=net)
         a2c = A2CConfig(n_envs=2, n_steps=8, rollout_graph=graph, objective="split")
         cfg = replace(cfg, a2c=a2c)
         train(cfg, tmp_path / str(graph))
         rows[graph] = [r for r in _rows(tmp_path / str(graph)) if "train/actor_loss" in r]
+        weights[graph] = load_actor(tmp_path / str(graph) / "checkpoint").state_dict()
+    for name, w in weights[False].items():  # the updated weights themselves
+        torch.testing.assert_close(weights[True][name], w, rtol=1e-4, atol=1e-6, msg=name)
     assert len(rows[True]) == len(rows[False]) == 3
     for a, b in zip(rows[True], rows[False], strict=True):
         for key in ("train/actor_loss", "train/value_loss", "train/grad_norm_actor"):

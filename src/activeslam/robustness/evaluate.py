@@ -235,9 +235,9 @@ def run_level(
                         a_hat = pred.mean.argmax(-1, keepdim=True)
                         var_pred = v_all.gather(-1, a_hat).squeeze(-1).double().numpy()
                     for name, value in warning_signals(pred).items():
-                        sig_steps.setdefault(
-                            name, np.zeros((cfg.epoch_steps, m), dtype=np.float32)
-                        )[t] = value
+                        if name not in sig_steps:
+                            sig_steps[name] = np.zeros((cfg.epoch_steps, m), dtype=np.float32)
+                        sig_steps[name][t] = value
                 actions = choice.actions.numpy()
                 over = choice.overridden.numpy()
                 snr = np.asarray(snr_db(x.numpy(), n.numpy(), axis=(1, 2, 3)), dtype=np.float64)
@@ -381,19 +381,15 @@ def _split_clean(res: dict[str, Any], v: np.ndarray | None = None) -> tuple[np.n
 
 
 def _signal_aurocs(clean: dict[str, Any], res: dict[str, Any]) -> dict[str, float]:
-    """AUROC of each warning signal (``variance`` = Sigma[a_hat, a_hat] for a Bayesian
-    agent, plus :func:`warning_signals`): held-out clean frames vs the level's frames
-    (the clean level against its own held-out frames: 0.5)."""
-    signals = {}
-    if res["kind"] == "bayes":
-        signals["variance"] = (clean["frame_variance"], res["frame_variance"])
-    for name, v in (clean.get("frame_signals") or {}).items():
-        if name in (res.get("frame_signals") or {}):
-            signals[name] = (v, res["frame_signals"][name])
+    """AUROC of each of :func:`warning_signals`: held-out clean frames vs the level's
+    frames (the clean level against its own held-out frames: 0.5). The variance's own
+    AUROC is the monitor's (``evaluate`` adds it as ``variance``)."""
     out = {}
-    for name, (v_clean, v_level) in signals.items():
-        _, held = _split_clean(clean, v_clean)
-        out[name] = auroc(held, held if res["noise"] == "none" else v_level)
+    level_signals = res.get("frame_signals") or {}
+    for name, v_clean in (clean.get("frame_signals") or {}).items():
+        if name in level_signals:
+            _, held = _split_clean(clean, v_clean)
+            out[name] = auroc(held, held if res["noise"] == "none" else level_signals[name])
     return out
 
 
@@ -497,6 +493,7 @@ def evaluate(
             s["monitor"] = monitor.assess(
                 held, held if r["noise"] == "none" else r["frame_variance"]
             )
+            s["signal_auroc"] = {"variance": s["monitor"]["auroc"], **s["signal_auroc"]}
     metrics = {
         "kind": "activeslam-evaluate",
         "agent": kind if kind != "baseline" else checkpoint,

@@ -22,7 +22,8 @@ _ACTIVE: ContextVar[bool] = ContextVar("activeslam_vdp_mean_only", default=False
 
 @contextmanager
 def mean_only(enabled: bool = True) -> Iterator[None]:
-    """Run VDP forward passes inside the block for the mean alone (``enabled=False``: no-op)."""
+    """Run VDP forward passes inside the block for the mean alone (``enabled=False``: with
+    the variance, also inside an outer ``mean_only()`` block)."""
     token = _ACTIVE.set(bool(enabled))
     try:
         yield
