@@ -6,6 +6,8 @@
 Figures (milliseconds, medians over repeats):
 
 * ``fwd_b{1,16}``: forward in eval mode under ``torch.no_grad`` (action selection);
+* ``frozen_fwd_b{1,16}``: the same forward of the TorchScript export
+  (:func:`activeslam.vdp.export.freeze`: traced, frozen), the inference path for a robot;
 * ``fwdbwd_b{1,16}``: forward + backward (train mode at batch 16, eval mode at batch 1,
   where batch-norm cannot use batch statistics of 1x1 maps) of the actor loss: VDP
   0.5 * (NLL(onehot(a), mu, Sigma) + 1e-3 KL) (thesis code); DET cross-entropy.
@@ -39,6 +41,7 @@ from activeslam.vdp import (
     kl_divergence,
     thesis_code_actor,
 )
+from activeslam.vdp.export import freeze
 
 
 def _medians_ms(steps: dict, repeats: int, inner: int, clock=time.perf_counter) -> dict:
@@ -116,7 +119,22 @@ def run_benchmarks(quick: bool, variants: list[str], clock: str = "wall") -> dic
                 {k: round(v, 3) for k, v in _medians_ms(steps, repeats, inner, timer).items()}
             )
             res[f"ratio_{key}"] = round(res[f"vdp_{key}_ms"] / res[f"det_{key}_ms"], 2)
+        frozen = {name: freeze(nets[name], torch.rand(1, 1, 32, 32) * 5) for name in ("vdp", "det")}
+        x = torch.rand(batch, 1, 32, 32, generator=torch.Generator().manual_seed(0)) * 5
+        steps = {f"{name}_frozen_fwd_b{batch}_ms": _frozen_step(m, x) for name, m in frozen.items()}
+        res.update({k: round(v, 3) for k, v in _medians_ms(steps, repeats, inner, timer).items()})
+        res[f"ratio_frozen_fwd_b{batch}"] = round(
+            res[f"vdp_frozen_fwd_b{batch}_ms"] / res[f"det_frozen_fwd_b{batch}_ms"], 2
+        )
     return res
+
+
+def _frozen_step(module, x):
+    def step():
+        with torch.no_grad():
+            module(x)
+
+    return step
 
 
 # -- Monte Carlo error table (docs/vdp.md) ------------------------------------------------

@@ -46,6 +46,11 @@ def main() -> int:
     p.add_argument("--noises", default="gaussian,fgsm", help="also: pgd, stealth")
     p.add_argument("--no-override", action="store_true")
     p.add_argument(
+        "--runs", default="bayes,det,baselines",
+        help="which runs of each seed: any of bayes, det, baselines (two processes can "
+        "split one protocol this way; a final call with all of them builds the report)",
+    )  # fmt: skip
+    p.add_argument(
         "--override-noises", default=None,
         help="noises for the Bayes override runs (default: all of --noises)",
     )  # fmt: skip
@@ -68,20 +73,25 @@ def main() -> int:
     seeds = [int(s) for s in args.seeds.split(",")]
     common = dict(epochs=args.epochs, epoch_steps=args.epoch_steps, robots=args.robots)
     override_noises = (args.override_noises or args.noises).split(",")
+    runs = set(args.runs.split(","))
+    if not runs <= {"bayes", "det", "baselines"}:
+        p.error(f"--runs: unknown {sorted(runs - {'bayes', 'det', 'baselines'})}")
     jobs = []
     for seed in seeds:
         for noise in args.noises.split(","):
-            jobs.append(
-                (args.bayes, f"bayes_{noise}_s{seed}", EvalConfig(noise=noise, seed=seed, **common))
-            )
-            jobs.append(
-                (args.det, f"det_{noise}_s{seed}", EvalConfig(noise=noise, seed=seed, **common))
-            )
-            if not args.no_override and noise in override_noises:
+            if "bayes" in runs:
+                cfg = EvalConfig(noise=noise, seed=seed, **common)
+                jobs.append((args.bayes, f"bayes_{noise}_s{seed}", cfg))
+            if "det" in runs:
+                cfg = EvalConfig(noise=noise, seed=seed, **common)
+                jobs.append((args.det, f"det_{noise}_s{seed}", cfg))
+            if "bayes" in runs and not args.no_override and noise in override_noises:
                 cfg = EvalConfig(noise=noise, seed=seed, mode="override", threshold=None, **common)
                 jobs.append((args.bayes, f"bayes-override_{noise}_s{seed}", cfg))
-        for base in ("random", "forward", "frontier"):
-            jobs.append((base, f"{base}_s{seed}", EvalConfig(noise="none", seed=seed, **common)))
+        if "baselines" in runs:
+            for base in ("random", "forward", "frontier"):
+                cfg = EvalConfig(noise="none", seed=seed, **common)
+                jobs.append((base, f"{base}_s{seed}", cfg))
     t0 = time.perf_counter()
     for ck, name, cfg in jobs:
         d = out / name

@@ -7,6 +7,7 @@ import activeslam.vdp as vdp
 
 ALLOWED_TOP = {
     "torch", "numpy", "math", "collections", "typing", "__future__", "contextlib", "contextvars",
+    "copy", "warnings",
     "activeslam",
 }  # fmt: skip
 

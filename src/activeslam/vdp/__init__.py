@@ -18,6 +18,7 @@ from activeslam.vdp.activations import (
 from activeslam.vdp.container import VDPSequential
 from activeslam.vdp.conv import VDPConv2d
 from activeslam.vdp.dropout import VDPDropout
+from activeslam.vdp.export import freeze
 from activeslam.vdp.flatten import VDPFlatten
 from activeslam.vdp.gaussian import Gaussian, as_gaussian
 from activeslam.vdp.linear import VDPLinear
@@ -49,6 +50,7 @@ __all__ = [
     "as_gaussian",
     "elbo",
     "elbo_loss",
+    "freeze",
     "gaussian_nll",
     "kl_divergence",
     "mean_only",
