@@ -67,6 +67,13 @@ def test_report_tables_in_thesis_format(runs, tmp_path):
     bay = [r for r in got if r["row"] == "(Bay)Avg" and r["level"] == "gaussian:0.5"]
     assert bay and bay[0]["n_seeds"] == "2"
     meta = json.loads((tmp_path / "metrics.json").read_text())
+    # both noises next to the thesis's tables
+    assert meta["thesis_comparisons"] == {
+        n: f"tables/{n}_vs_thesis.md" for n in ("gaussian", "fgsm")
+    }
+    vs = _table_rows(md, "ours against the thesis's Table 4.1")
+    assert vs["(Bay)Avg (thesis)"][0] == "916.3" and vs["(Bay)Avg (ours)"][0] == "-"  # no 1e-4
+    assert vs["(Bay)Avg (ours)"][2] == gauss["(Bay)Avg"][1].split(" ")[0]  # sigma 0.1
     figs = set(meta["figures"])
     for name in ("fig4_3_gaussian_per_agent", "fig4_4_gaussian_both", "fig4_5_fgsm_per_agent",
                  "fig4_7_variance_vs_snr", "fig4_8_reward_vs_snr", "trajectory_bayes_gaussian"):  # fmt: skip

@@ -16,6 +16,7 @@ from pathlib import Path
 from activeslam.report import figures as F
 from activeslam.report.collect import collect
 from activeslam.report.tables import baseline_rows, thesis_table
+from activeslam.report.thesis_reference import comparison_table
 
 __all__ = ["build_report"]
 
@@ -45,6 +46,10 @@ def build_report(
         tables.append(t)
         (tab_dir / f"{noise}.md").write_text(f"### {t.title}\n\n{t.markdown()}\n")
         t.write_csv(tab_dir / f"{noise}.csv")
+    versus = [c for c in map(comparison_table, tables) if c is not None]
+    for c in versus:
+        (tab_dir / f"{c.noise}_vs_thesis.md").write_text(f"### {c.title}\n\n{c.markdown()}\n")
+        c.write_csv(tab_dir / f"{c.noise}_vs_thesis.csv")
     baselines_only = not noises and any(r.noise == "none" for r in evals)
     figs: list[tuple[str, list[Path]]] = []
     if trains:
@@ -75,12 +80,18 @@ def build_report(
         "(random, forward, frontier) are clean runs repeated in every column: they do not see "
         "the depth frame."
     )
+    if versus:
+        notes.append(
+            "The thesis's tables are single runs in Gazebo with its own reward scale: compare "
+            "the shapes (the last column: change from the first to the last level, %), not "
+            "the values."
+        )
 
     # Markdown
     md = [f"# {title}", "", f"Generated {time.strftime('%Y-%m-%d %H:%M:%S')}.", ""]
     md += [f"> {n}" for n in notes] + [""]
     md += ["## Runs", ""] + [f"- {x}" for x in runs_txt] + [""]
-    for t in tables:
+    for t in tables + versus:
         md += [f"## {t.title}", "", t.markdown(), ""]
     if baselines_only:
         md += ["## Baselines", "", *[f"- {r.agent}: {_base_line(r)}" for r in evals], ""]
@@ -95,7 +106,7 @@ def build_report(
     parts.append(
         "<h2>Runs</h2><ul>" + "".join(f"<li>{html.escape(x)}</li>" for x in runs_txt) + "</ul>"
     )
-    for t in tables:
+    for t in tables + versus:
         parts.append(f"<h2>{html.escape(t.title)}</h2>{t.html()}")
     if baselines_only:
         parts.append("<h2>Baselines</h2><ul>" + "".join(
@@ -116,6 +127,7 @@ def build_report(
                 "kind": "activeslam-report",
                 "inputs": [str(r.path) for r in evals] + [str(t.path) for t in trains],
                 "tables": {t.noise: f"tables/{t.noise}.md" for t in tables},
+                "thesis_comparisons": {c.noise: f"tables/{c.noise}_vs_thesis.md" for c in versus},
                 "figures": [p.relative_to(out).as_posix() for _, ps in figs for p in ps],
                 "html": "report.html",
                 "markdown": "report.md",
