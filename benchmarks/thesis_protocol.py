@@ -48,7 +48,8 @@ def main() -> int:
     p.add_argument(
         "--runs", default="bayes,det,baselines",
         help="which runs of each seed: any of bayes, det, baselines (two processes can "
-        "split one protocol this way; a final call with all of them builds the report)",
+        "split one protocol this way); only a call with all three builds the report and "
+        "copies the tables to --results",
     )  # fmt: skip
     p.add_argument(
         "--override-noises", default=None,
@@ -108,6 +109,9 @@ def main() -> int:
         dst.mkdir(parents=True, exist_ok=True)
         for f in ("epochs.csv", "config.yaml"):
             shutil.copy(Path(run) / f, dst / f)
+    if runs != {"bayes", "det", "baselines"}:
+        print(f"runs {sorted(runs)} done; the report needs a call with --runs bayes,det,baselines")
+        return 0
     page = build_report([out], out / "report", title="activeslam: thesis protocol")
     results = Path(args.results)
     (results / "tables").mkdir(parents=True, exist_ok=True)

@@ -24,3 +24,24 @@ def test_frozen_shipped_actor_equals_eager(kind):
     if kind == "bayes":
         torch.testing.assert_close(second, ref.cov, rtol=1e-5, atol=1e-9)
         assert torch.equal(mean.argmax(1), ref.mean.argmax(1))
+    else:
+        assert torch.equal(second, torch.zeros_like(mean))
+
+
+def test_freezing_the_inner_net_of_a_training_actor():
+    """actor.net carries the Actor's running-statistics hook: the copy's owner is in eval
+    mode too, so tracing does not update statistics (and the check passes)."""
+    from activeslam.agents.config import NetworkConfig
+    from activeslam.agents.policy import Actor
+
+    actor = Actor("bayes", NetworkConfig(batch_norm="running")).train()
+    before = {k: v.clone() for k, v in actor.state_dict().items()}
+    gen = torch.Generator().manual_seed(0)
+    frozen = freeze(actor.net, torch.rand(2, 1, 32, 32, generator=gen) * 5)
+    assert actor.training
+    for k, v in actor.state_dict().items():
+        assert torch.equal(v, before[k]), k
+    x = torch.rand(4, 1, 32, 32, generator=gen) * 5
+    actor.eval()
+    with torch.no_grad():
+        torch.testing.assert_close(frozen(x)[1], actor(x).cov, rtol=1e-5, atol=1e-9)

@@ -73,7 +73,8 @@ def test_report_tables_in_thesis_format(runs, tmp_path):
     }
     vs = _table_rows(md, "ours against the thesis's Table 4.1")
     assert vs["(Bay)Avg (thesis)"][0] == "916.3" and vs["(Bay)Avg (ours)"][0] == "-"  # no 1e-4
-    assert vs["(Bay)Avg (ours)"][2] == gauss["(Bay)Avg"][1].split(" ")[0]  # sigma 0.1
+    assert vs["(Bay)Avg (ours)"][2] == gauss["(Bay)Avg"][1]  # sigma 0.1, with its interval
+    assert vs["header"][-1] == "0.1 -> 0.5, %" and vs["(Bay)Avg (ours)"][-1] != "-"
     figs = set(meta["figures"])
     for name in ("fig4_3_gaussian_per_agent", "fig4_4_gaussian_both", "fig4_5_fgsm_per_agent",
                  "fig4_7_variance_vs_snr", "fig4_8_reward_vs_snr", "trajectory_bayes_gaussian"):  # fmt: skip

@@ -30,11 +30,12 @@ def test_comparison_aligns_our_levels_with_the_thesis_levels():
     cols = ["clean", "gaussian:0.5", "gaussian:0.0001", "gaussian:0.1"]  # not all, any order
     c = comparison_table(_ours("gaussian", cols))
     assert c.columns[:7] == [f"gaussian:{x:g}" for x in (1e-4, 1e-3, 0.1, 0.2, 0.3, 0.4, 0.5)]
-    assert c.columns[-1] == "first -> last, %"
+    assert c.columns[-1] == "0.0001 -> 0.5, %"
     rows = {name: cells for name, cells, _ in c.rows}
     assert [r for r in rows] == [f"{n} ({w})" for n in THESIS_ROWS for w in ("thesis", "ours")]
     ours = rows["(Bay)Avg (ours)"]
     assert ours[0].mean == 2020.0 and ours[2].mean == 2030.0 and ours[6].mean == 2010.0
+    assert (ours[0].lo, ours[0].hi, ours[0].n_seeds) == (0.0, 9999.0, 1)  # ours keep the CI
     assert math.isnan(ours[1].mean)  # 1e-3 was not run: '-'
     assert ours[-1].mean == pytest.approx(100 * (2010 - 2020) / 2020)
     theirs = rows["(Bay)Avg (thesis)"]
@@ -43,20 +44,33 @@ def test_comparison_aligns_our_levels_with_the_thesis_levels():
     )
     assert "(Bay)Collisions (ours)" not in rows  # only the thesis's rows
     md = c.markdown()
-    assert "| (Bay)Avg (ours) | 2020.0 | - | 2030.0 |" in md and "[" not in md
+    assert "| (Bay)Avg (ours) | 2020.0 [0.0, 9999.0] | - | 2030.0 [0.0, 9999.0] |" in md
+    assert "| (Bay)Avg (thesis) | 916.3 | 915.3 |" in md
 
 
-def test_no_thesis_table_for_pgd():
+def test_change_spans_the_levels_both_have():
+    c = comparison_table(_ours("gaussian", ["clean", "gaussian:0.1", "gaussian:0.5"]))
+    assert c.columns[-1] == "0.1 -> 0.5, %"
+    rows = {name: cells for name, cells, _ in c.rows}
+    assert rows["(Bay)Avg (ours)"][-1].mean == pytest.approx(100 * (2020 - 2010) / 2010)
+    assert rows["(Bay)Avg (thesis)"][-1].mean == pytest.approx(100 * (911.365 - 913.596) / 913.596)
+
+
+def test_no_table_without_thesis_levels():
     assert comparison_table(_ours("pgd", ["clean", "pgd:0.1"])) is None
+    assert comparison_table(_ours("gaussian", ["clean", "gaussian:0.7"])) is None
 
 
 @pytest.mark.skipif(not SEED.exists(), reason="the thesis text (shared/seed) is not here")
 def test_transcription_matches_the_thesis_text():
     text = SEED.read_text()
-    for noise, caption in (("gaussian", "Table 4.1:"), ("fgsm", "Table 4.2:")):
-        # the values are tab-separated lines next to the caption in the extracted text
-        start = text.index(caption)
-        window = text[max(0, start - 1500) : start + 1500]
+    # the values are tab-separated lines next to the captions (4.1 before, 4.2 after)
+    a, b = text.index("Table 4.1:"), text.index("Table 4.2:")
+    windows = {"gaussian": text[max(0, a - 1500) : a], "fgsm": text[b : b + 1500]}
+    for noise, window in windows.items():
+        header = [ln for ln in window.splitlines() if ln.startswith("\t")]
+        levels = [float(v) for v in header[0].split("\t") if v]
+        assert levels == sorted(next(iter(THESIS_TABLES[noise].values()))), noise
         for row, values in THESIS_TABLES[noise].items():
             label = {"(Bay)Max": "(Bay)Max Reward", "(Bay)Avg": "(Bay)Avg Reward",
                      "(DET)Max": "(DET)Max Reward", "(DET)Avg": "(DET)Avg Reward"}.get(row, row)  # fmt: skip

@@ -85,3 +85,36 @@ def test_a_branch_the_trace_cannot_record_is_refused():
     # a network that does not return a Gaussian gets a clear error
     with pytest.raises(TypeError, match="not Gaussian"):
         freeze(nn.Identity(), x)
+
+
+def test_export_carries_the_variance_inside_mean_only(gen):
+    net = thesis_code_actor().eval()
+    x = torch.rand(2, 1, 32, 32, generator=gen) * 5
+    from activeslam.vdp import mean_only
+
+    with mean_only():
+        frozen = freeze(net, x)
+    mean, cov = frozen(x)
+    assert cov.shape == (2, 3, 3) and cov.abs().sum() > 0
+
+
+def test_check_batch_must_differ_from_the_example(gen):
+    x = torch.rand(3, 1, 8, 8, generator=gen)
+    net = VDPSequential(VDPConv2d(1, 2, 3, padding=1))
+    with pytest.raises(ValueError, match="check_batch"):
+        freeze(net, x)  # default check_batch 3 = the example's batch
+    with pytest.raises(ValueError, match="check_batch"):
+        freeze(net, x[:1], check_batch=0)
+    with pytest.raises(TypeError, match="batched"):
+        freeze(net, torch.rand(8))
+    freeze(net, x, check_batch=2)
+
+
+class _SignBranch(nn.Module):
+    def forward(self, x):
+        return Gaussian(x * 2 if bool(x.sum() > 0) else -x)
+
+
+def test_tracer_warnings_of_other_code_are_passed_on():
+    with pytest.warns(torch.jit.TracerWarning):
+        freeze(_SignBranch(), torch.ones(1, 3))

@@ -5,7 +5,7 @@ Pedraza (2023), Tables 4.1 (Gaussian noise) and 4.2 (FGSM attacks): single runs 
 their scale differs from ours (compare shapes: the change from the first to the last
 level). :func:`comparison_table` puts a thesis-format :class:`~activeslam.report.tables.Table`
 of ours next to them: for each thesis row its thesis values, ours, and a last column
-with the relative change from the first to the last level of each.
+with the relative change of each from the first to the last level that both have.
 """
 
 from __future__ import annotations
@@ -62,10 +62,13 @@ def _change(first: float, last: float) -> Cell:
 
 
 def comparison_table(ours: Table) -> Table | None:
-    """``ours`` next to the thesis's table for its noise, or None if the thesis has none.
+    """``ours`` next to the thesis's table for its noise; None if the thesis has no table
+    for the noise or ours has none of its levels.
 
-    Columns: the thesis's levels (ours at the same level; '-' where we did not run it)
-    and ``first -> last, %``. Rows: ``<row> (thesis)`` and ``<row> (ours)`` for each of
+    Columns: the thesis's levels (ours at the same level, with its interval; '-' where we
+    did not run it) and the change in percent from the first to the last of the thesis's
+    levels that ours has, for both rows (the header names the two levels). Rows:
+    ``<row> (thesis)`` and ``<row> (ours)`` for each of
     :data:`~activeslam.report.tables.THESIS_ROWS` that ours has.
     """
     ref = THESIS_TABLES.get(ours.noise)
@@ -78,6 +81,9 @@ def comparison_table(ours: Table) -> Table | None:
         match = [t for t in levels if lv is not None and math.isclose(t, lv)]
         if match:
             index[match[0]] = i
+    if not index:
+        return None
+    first, last = levels.index(min(index)), levels.index(max(index))
     missing = Cell(_NAN, _NAN, _NAN, 0)
     rows: list[tuple[str, list[Cell], int]] = []
     for name, cells, _ in ours.rows:
@@ -86,10 +92,11 @@ def comparison_table(ours: Table) -> Table | None:
         digits = _DIGITS.get(name, 1)
         theirs = [Cell(ref[name][lv], _NAN, _NAN, 0) for lv in levels]
         mine = [cells[index[lv]] if lv in index else missing for lv in levels]
-        mine = [Cell(c.mean, _NAN, _NAN, 0) for c in mine]
         for who, row in (("thesis", theirs), ("ours", mine)):
-            rows.append((f"{name} ({who})", row + [_change(row[0].mean, row[-1].mean)], digits))
-    columns = [f"{ours.noise}:{lv:g}" for lv in levels] + ["first -> last, %"]
+            change = _change(row[first].mean, row[last].mean)
+            rows.append((f"{name} ({who})", row + [change], digits))
+    span = f"{levels[first]:g} -> {levels[last]:g}, %"
+    columns = [f"{ours.noise}:{lv:g}" for lv in levels] + [span]
     number = "4.1" if ours.noise == "gaussian" else "4.2"
     title = f"{ours.title.split(' (')[0]}: ours against the thesis's Table {number}"
     return Table(ours.noise, title, columns, rows)
