@@ -83,8 +83,8 @@ def build_report(
     if versus:
         notes.append(
             "The thesis's tables are single runs in Gazebo with its own reward scale: compare "
-            "the shapes (the last column: change from the first to the last level, %), not "
-            "the values."
+            "the shapes (the last column: the change in % between the two levels it names, "
+            "the first and last that both tables have), not the values."
         )
 
     # Markdown
