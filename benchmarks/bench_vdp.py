@@ -108,6 +108,8 @@ def run_benchmarks(quick: bool, variants: list[str], clock: str = "wall") -> dic
     for variant in variants:
         nets[f"vdp[{variant}]"] = thesis_code_actor()
         apply_variant(nets[f"vdp[{variant}]"], variant)
+    ex = torch.rand(1, 1, 32, 32, generator=torch.Generator().manual_seed(1)) * 5
+    frozen = {name: freeze(nets[name], ex) for name in ("vdp", "det")}
     for batch in (1, 16):
         for backward in (False, True):
             key = f"{'fwdbwd' if backward else 'fwd'}_b{batch}"
@@ -119,8 +121,6 @@ def run_benchmarks(quick: bool, variants: list[str], clock: str = "wall") -> dic
                 {k: round(v, 3) for k, v in _medians_ms(steps, repeats, inner, timer).items()}
             )
             res[f"ratio_{key}"] = round(res[f"vdp_{key}_ms"] / res[f"det_{key}_ms"], 2)
-        ex = torch.rand(1, 1, 32, 32, generator=torch.Generator().manual_seed(1)) * 5
-        frozen = {name: freeze(nets[name], ex) for name in ("vdp", "det")}
         x = torch.rand(batch, 1, 32, 32, generator=torch.Generator().manual_seed(0)) * 5
         steps = {f"{name}_frozen_fwd_b{batch}_ms": _frozen_step(m, x) for name, m in frozen.items()}
         res.update({k: round(v, 3) for k, v in _medians_ms(steps, repeats, inner, timer).items()})

@@ -31,6 +31,7 @@ from pathlib import Path
 import torch
 
 ROOT = Path(__file__).resolve().parents[1]
+RUNS = {"bayes", "det", "baselines"}
 
 
 def main() -> int:
@@ -75,17 +76,15 @@ def main() -> int:
     common = dict(epochs=args.epochs, epoch_steps=args.epoch_steps, robots=args.robots)
     override_noises = (args.override_noises or args.noises).split(",")
     runs = set(args.runs.split(","))
-    if not runs <= {"bayes", "det", "baselines"}:
-        p.error(f"--runs: unknown {sorted(runs - {'bayes', 'det', 'baselines'})}")
+    if not runs <= RUNS:
+        p.error(f"--runs: unknown {sorted(runs - RUNS)}")
     jobs = []
     for seed in seeds:
         for noise in args.noises.split(","):
-            if "bayes" in runs:
-                cfg = EvalConfig(noise=noise, seed=seed, **common)
-                jobs.append((args.bayes, f"bayes_{noise}_s{seed}", cfg))
-            if "det" in runs:
-                cfg = EvalConfig(noise=noise, seed=seed, **common)
-                jobs.append((args.det, f"det_{noise}_s{seed}", cfg))
+            cfg = EvalConfig(noise=noise, seed=seed, **common)
+            for agent, ck in (("bayes", args.bayes), ("det", args.det)):
+                if agent in runs:
+                    jobs.append((ck, f"{agent}_{noise}_s{seed}", cfg))
             if "bayes" in runs and not args.no_override and noise in override_noises:
                 cfg = EvalConfig(noise=noise, seed=seed, mode="override", threshold=None, **common)
                 jobs.append((args.bayes, f"bayes-override_{noise}_s{seed}", cfg))
@@ -109,7 +108,7 @@ def main() -> int:
         dst.mkdir(parents=True, exist_ok=True)
         for f in ("epochs.csv", "config.yaml"):
             shutil.copy(Path(run) / f, dst / f)
-    if runs != {"bayes", "det", "baselines"}:
+    if runs != RUNS:
         print(f"runs {sorted(runs)} done; the report needs a call with --runs bayes,det,baselines")
         return 0
     page = build_report([out], out / "report", title="activeslam: thesis protocol")

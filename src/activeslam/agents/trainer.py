@@ -217,7 +217,8 @@ class A2CTrainer:
             keep_graph = a2c.rollout_graph and n >= 2
             self.actor.train(keep_graph)
             for k in range(horizon):
-                with_var = k % a2c.variance_every == 0 or not self.actor.bayesian
+                # keep_graph acts on the full forward; DET has no variance to skip
+                with_var = keep_graph or not self.actor.bayesian or k % a2c.variance_every == 0
                 if keep_graph:
                     pred = self.actor(obs_t)
                     preds.append(pred)
@@ -238,7 +239,7 @@ class A2CTrainer:
                 # epoch statistics (autoreset steps have reward 0 and are skipped)
                 stats.returns += np.where(valid, rewards, 0.0)
                 stats.collisions += (term & valid).astype(int)
-                if with_var or keep_graph:
+                if with_var:
                     stats.variance_sum += float(choice.variance[torch.from_numpy(valid)].sum())
                     stats.variance_n += int(valid.sum())
                 stats.frames += int(valid.sum())

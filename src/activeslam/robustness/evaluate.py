@@ -121,14 +121,21 @@ def eval_seed(seed: int, noise: str, level: float, epoch: int) -> int:
     return int(np.random.SeedSequence([seed, key, epoch]).generate_state(1)[0] % (2**31 - 1))
 
 
-def warning_signals(pred) -> dict[str, np.ndarray]:
+def warning_signals(pred, variances: torch.Tensor | None = None) -> dict[str, np.ndarray]:
     """Per-frame candidates for a warning signal from one forward pass (B frames):
     ``entropy`` H(mu) = -sum_a mu_a log mu_a of the mean probabilities (any actor, the
-    non-Bayesian reference) and, for a Bayesian prediction, ``trace`` tr Sigma."""
+    non-Bayesian reference) and, for a Bayesian prediction, ``trace`` tr Sigma.
+
+    ``variances``: the (B, A) diagonal of Sigma when the caller has it already
+    (``Actor.action_variances(pred)``, which is what it defaults to)."""
+    if variances is None:
+        from activeslam.agents import Actor
+
+        variances = Actor.action_variances(pred)
     mu = pred.mean.detach().double().clamp_min(1e-12)
     out = {"entropy": (-(mu * mu.log()).sum(-1)).numpy()}
-    if pred.cov is not None:
-        out["trace"] = pred.cov.detach().double().diagonal(dim1=-2, dim2=-1).sum(-1).numpy()
+    if variances is not None:
+        out["trace"] = variances.detach().double().sum(-1).numpy()
     return out
 
 
@@ -234,7 +241,7 @@ def run_level(
                     else:
                         a_hat = pred.mean.argmax(-1, keepdim=True)
                         var_pred = v_all.gather(-1, a_hat).squeeze(-1).double().numpy()
-                    for name, value in warning_signals(pred).items():
+                    for name, value in warning_signals(pred, v_all).items():
                         if name not in sig_steps:
                             sig_steps[name] = np.zeros((cfg.epoch_steps, m), dtype=np.float32)
                         sig_steps[name][t] = value
