@@ -30,6 +30,8 @@ from pathlib import Path
 
 import torch
 
+from activeslam.allocator import tune_allocator
+
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = {"bayes", "det", "baselines"}
 
@@ -63,6 +65,7 @@ def main() -> int:
     )  # fmt: skip
     p.add_argument("--results", default=str(ROOT / "docs/results"), help="where tables go")
     args = p.parse_args()
+    tune_allocator()  # as the CLI does (activeslam/allocator.py)
     torch.set_num_threads(1)
     from activeslam.report.build import build_report
     from activeslam.robustness import EvalConfig, evaluate

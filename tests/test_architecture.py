@@ -7,7 +7,7 @@ import activeslam
 
 ROOT = Path(activeslam.__file__).parent
 ORDER = {"world": 0, "sim": 1, "slam": 2, "envs": 3, "agents": 4, "robustness": 5, "report": 6}
-SHARED = {"errors", "config", "__init__"}
+SHARED = {"errors", "config", "allocator", "__init__"}
 
 
 def _imports(path: Path):
@@ -42,6 +42,6 @@ def test_stages_import_only_stages_to_their_left():
                     bad.append(f"{path}: {stage} imports vdp")
             elif stage in ORDER and target in ORDER and ORDER[target] > ORDER[stage]:
                 bad.append(f"{path}: {stage} imports {target} (to its right)")
-            elif stage in ("errors", "config") and target in ORDER:
+            elif stage in ("errors", "config", "allocator") and target in ORDER:
                 bad.append(f"{path}: {stage} imports a stage")
     assert not bad, "\n".join(bad)

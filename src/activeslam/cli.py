@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from activeslam.allocator import tune_allocator
 from activeslam.errors import ActiveSLAMError
 
 __all__ = ["main", "build_parser"]
@@ -202,6 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    tune_allocator()  # process-wide; see activeslam/allocator.py
     try:
         return int(args.func(args) or 0)
     except ActiveSLAMError as exc:

@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from activeslam.allocator import allocator_tuned, tune_allocator
 from activeslam.errors import ConfigError
 from activeslam.robustness.baselines import BASELINES, make_baseline
 from activeslam.robustness.level_cache import LevelCache, level_key
@@ -322,6 +323,12 @@ def run_level(
     }
 
 
+def _init_worker(tuned: bool) -> None:
+    """A spawned worker takes the parent's allocator setting (activeslam/allocator.py)."""
+    if tuned:
+        tune_allocator()
+
+
 def _run_level_job(args):
     return run_level(*args)
 
@@ -354,7 +361,10 @@ def _map_levels(
             done(i, run_level(*jobs[i]))
     else:
         with ProcessPoolExecutor(
-            max_workers=min(workers, len(todo)), mp_context=get_context("spawn")
+            max_workers=min(workers, len(todo)),
+            mp_context=get_context("spawn"),
+            initializer=_init_worker,
+            initargs=(allocator_tuned(),),
         ) as pool:
             futures = {pool.submit(_run_level_job, jobs[i]): i for i in todo}
             failure: BaseException | None = None

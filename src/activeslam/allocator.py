@@ -1,0 +1,59 @@
+"""Process-wide malloc settings for training and evaluation (docs/agents.md, "Training speed").
+
+glibc serves every allocation above its mmap threshold (adaptive, at most 32 MiB) with a
+fresh ``mmap`` and gives it back with ``munmap`` on free. The A2C update's full-resolution
+activations at batch 256 are 33.5 MB each (256 x 32 x 32 x 32 float32), so every one of
+them is page-faulted in anew, on every layer of every update: on a virtual machine with
+page-table isolation that is a large share of the step (measured: the DET update 30 %
+faster, the Bayes update 10 %). PyTorch's CPU tuning guide recommends jemalloc or
+tcmalloc for the same reason; this does the same within glibc, with no extra library:
+
+    mallopt(M_MMAP_MAX, 0)               # serve large blocks from the heap, too
+    mallopt(M_TRIM_THRESHOLD, 1 GiB)     # keep freed heap memory for the next update
+
+The cost: the process keeps its peak heap (a few hundred MB for training) until it exits.
+It changes no computed value. :func:`tune_allocator` is called by the command line and the
+benchmarks, not on import: a library should not change its host process's allocator
+unasked. ``ACTIVESLAM_MALLOC=default`` in the environment turns it off.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import platform
+import sys
+
+__all__ = ["tune_allocator", "allocator_tuned", "ENV_VAR"]
+
+ENV_VAR = "ACTIVESLAM_MALLOC"
+_M_TRIM_THRESHOLD = -1  # glibc malloc.h
+_M_MMAP_MAX = -4
+_TRIM_BYTES = 1 << 30
+_applied = False
+
+
+def tune_allocator() -> bool:
+    """Apply the settings above once per process; True when they are in effect.
+
+    A no-op (False) off Linux/glibc, or when ``$ACTIVESLAM_MALLOC`` is ``default``.
+    """
+    global _applied
+    if _applied:
+        return True
+    if os.environ.get(ENV_VAR, "").strip().lower() == "default":
+        return False
+    if not sys.platform.startswith("linux") or platform.libc_ver()[0] != "glibc":
+        return False
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        ok = libc.mallopt(_M_MMAP_MAX, 0) == 1 and libc.mallopt(_M_TRIM_THRESHOLD, _TRIM_BYTES) == 1
+    except (OSError, AttributeError):
+        return False
+    _applied = bool(ok)
+    return _applied
+
+
+def allocator_tuned() -> bool:
+    """Whether :func:`tune_allocator` is in effect in this process."""
+    return _applied

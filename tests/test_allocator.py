@@ -1,0 +1,54 @@
+"""activeslam.allocator: large blocks come from the heap once tuned (glibc's own count)."""
+
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.skipif(
+    not sys.platform.startswith("linux") or platform.libc_ver()[0] != "glibc",
+    reason="glibc only",
+)
+
+# mallinfo2().hblks is glibc's number of blocks it currently holds as separate mmaps
+_PROBE = """
+import ctypes, sys
+from activeslam.allocator import allocator_tuned, tune_allocator
+class Info(ctypes.Structure):
+    _fields_ = [(n, ctypes.c_size_t) for n in ("arena", "ordblks", "smblks", "hblks",
+        "hblkhd", "usmblks", "fsmblks", "uordblks", "fordblks", "keepcost")]
+libc = ctypes.CDLL("libc.so.6")
+libc.mallinfo2.restype = Info
+libc.malloc.restype = ctypes.c_void_p
+libc.free.argtypes = [ctypes.c_void_p]
+applied = tune_allocator() if sys.argv[1] == "tune" else False
+before = libc.mallinfo2().hblks
+block = libc.malloc(64 << 20)  # above glibc's largest mmap threshold (32 MiB)
+held = libc.mallinfo2().hblks - before
+libc.free(block)
+print(applied, allocator_tuned(), held)
+"""
+
+
+def _probe(mode: str, **env: str) -> list[str]:
+    out = subprocess.run(
+        [sys.executable, "-c", _PROBE, mode],
+        capture_output=True, text=True, check=True, env={**os.environ, **env},
+    )  # fmt: skip
+    return out.stdout.split()
+
+
+def test_glibc_maps_a_large_block_by_default():
+    assert _probe("plain") == ["False", "False", "1"]
+
+
+def test_tuned_allocator_serves_it_from_the_heap():
+    assert _probe("tune") == ["True", "True", "0"]
+
+
+def test_environment_variable_turns_it_off():
+    assert _probe("tune", ACTIVESLAM_MALLOC="default") == ["False", "False", "1"]
