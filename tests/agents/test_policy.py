@@ -189,6 +189,27 @@ def test_running_batch_norm_is_the_same_function_in_train_and_eval():
     assert torch.allclose(out_train.cov, out_eval.cov, rtol=1e-5, atol=1e-9)
 
 
+def test_running_batch_norm_folds_the_statistics_nn_batchnorm_would():
+    """The hook's update equals nn.BatchNorm2d's own training-mode update of its running
+    statistics (momentum 0.1, unbiased batch variance)."""
+    from activeslam.agents.config import NetworkConfig
+
+    torch.manual_seed(0)
+    actor = Actor("det", NetworkConfig(batch_norm="running")).train()
+    bn = actor._bn[0]
+    seen = []
+    bn.register_forward_pre_hook(lambda m, inputs: seen.append(inputs[0].mean.detach()))
+    ref = torch.nn.BatchNorm2d(bn.num_features)
+    ref.load_state_dict(bn.state_dict())
+    ref.train()
+    for _ in range(3):
+        actor(torch.rand(16, 1, 32, 32) * 3 + 0.5)
+        ref(seen[-1])
+        assert torch.allclose(bn.running_mean, ref.running_mean, rtol=1e-5, atol=1e-7)
+        assert torch.allclose(bn.running_var, ref.running_var, rtol=1e-5, atol=1e-7)
+    assert int(bn.num_batches_tracked) == int(ref.num_batches_tracked) == 3
+
+
 def test_export_policy_keeps_the_actor_only(tmp_path):
     from activeslam.agents import TrainConfig, load_actor
     from activeslam.agents.checkpoint import export_policy

@@ -78,8 +78,12 @@ class Actor(nn.Module):
         x = inputs[0]
         mean = x.mean if isinstance(x, Gaussian) else x
         with torch.no_grad():
+            # two passes (mean, then squared deviations): the same unbiased variance as
+            # Tensor.var, whose Welford kernel is 2-5x slower here (docs/agents.md)
             batch_mean = mean.mean(dim=(0, 2, 3))
-            batch_var = mean.var(dim=(0, 2, 3), unbiased=True)
+            n = mean.numel() // mean.shape[1]
+            dev = mean - batch_mean.view(1, -1, 1, 1)
+            batch_var = dev.square_().sum(dim=(0, 2, 3)) / max(n - 1, 1)
             mom = module.momentum if module.momentum is not None else 0.1
             module.running_mean = module.running_mean * (1 - mom) + mom * batch_mean
             module.running_var = module.running_var * (1 - mom) + mom * batch_var
