@@ -68,8 +68,13 @@ class _Killed(Exception):
     pass
 
 
-def test_kill_and_resume_matches_uninterrupted(tmp_path):
-    full = train(_cfg(), tmp_path / "full")
+@pytest.mark.parametrize("channels_last", [False, True])
+def test_kill_and_resume_matches_uninterrupted(tmp_path, channels_last):
+    def _cfg_cl():
+        cfg = _cfg()
+        return replace(cfg, a2c=replace(cfg.a2c, channels_last=channels_last))
+
+    full = train(_cfg_cl(), tmp_path / "full")
     calls = {"n": 0}
 
     def dying_env(n, **kw):
@@ -86,8 +91,8 @@ def test_kill_and_resume_matches_uninterrupted(tmp_path):
         return env
 
     with pytest.raises(_Killed):
-        train(_cfg(), tmp_path / "killed", env_factory=dying_env)
-    resumed = train(_cfg(), tmp_path / "killed", resume=True)
+        train(_cfg_cl(), tmp_path / "killed", env_factory=dying_env)
+    resumed = train(_cfg_cl(), tmp_path / "killed", resume=True)
     assert resumed["steps"] == full["steps"]
     assert _rows(tmp_path / "killed") == _rows(tmp_path / "full")  # no lost or duplicated rows
     a = load_actor(tmp_path / "full" / "checkpoint")
@@ -202,6 +207,27 @@ def test_rollout_graph_gives_the_recomputed_update(tmp_path, agent):
     for a, b in zip(rows[True], rows[False], strict=True):
         for key in ("train/actor_loss", "train/value_loss", "train/grad_norm_actor"):
             assert a[key] == pytest.approx(b[key], rel=1e-4, abs=1e-6), key
+
+
+@pytest.mark.parametrize("agent", ["bayes", "det"])
+def test_channels_last_trains_the_same_function(tmp_path, agent):
+    """NHWC changes only the float rounding: without dropout (whose mask would be drawn in
+    another memory order) the updates match NCHW's; the checkpoint is stored NCHW."""
+    from activeslam.agents.config import NetworkConfig
+
+    weights = {}
+    for cl in (False, True):
+        cfg = _cfg(agent, steps=48, network=NetworkConfig(batch_norm="running", dropout=0.0))
+        cfg = replace(cfg, a2c=replace(cfg.a2c, objective="split", channels_last=cl))
+        train(cfg, tmp_path / str(cl))
+        actor = load_actor(tmp_path / str(cl) / "checkpoint")
+        weights[cl] = actor.state_dict()
+        assert all(p.is_contiguous() for p in actor.parameters())
+    changed = 0
+    for name, w in weights[False].items():
+        torch.testing.assert_close(weights[True][name], w, rtol=1e-4, atol=1e-6, msg=name)
+        changed += not torch.equal(w, weights[True][name])
+    assert changed  # the two runs did not share a code path
 
 
 def test_variance_every_changes_only_the_logged_variance(tmp_path):

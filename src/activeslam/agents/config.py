@@ -105,6 +105,13 @@ class A2CConfig:
     is then the mean over those steps' frames. 1: every step (exact log)."""
     variance_threshold: float = 0.3
     """tau of the uncertainty-aware override (thesis code), used by ``act(mode="override")``."""
+    channels_last: bool = True
+    """Train the actor and critic in PyTorch's channels-last memory format (NHWC): the same
+    functions, 1.3-1.5x the training steps/s on CPU (faster max-pool and batch norm), but
+    other float rounding in the convolutions and dropout masks drawn in another memory
+    order, so not the same run bit for bit as ``false`` (the shipped agents were trained
+    with ``false``). Checkpoints are stored in the usual layout and load either way
+    (docs/agents.md, "Training speed")."""
 
     def __post_init__(self) -> None:
         if self.objective not in ("code", "thesis", "split"):

@@ -102,6 +102,9 @@ class A2CTrainer:
         self.actor = Actor(config.agent, config.network)
         self.critic = build_critic(config.network)
         a2c = config.a2c
+        if a2c.channels_last:  # before the optimisers: their state follows the parameters
+            self.actor.to(memory_format=torch.channels_last)
+            self.critic.to(memory_format=torch.channels_last)
         if a2c.optimizer == "thesis":
             self.actor_opt = torch.optim.SGD(self.actor.parameters(), lr=a2c.actor_lr)
         else:
