@@ -75,14 +75,38 @@ def test_dropout_shares_mask_and_is_identity_in_eval(gen):
     v = torch.rand(2, 3, 4, 4, generator=gen) + 0.5
     drop = VDPDropout(0.25, generator=torch.Generator().manual_seed(7))
     out = drop(Gaussian(mu, var=v))
-    m = torch.empty_like(mu).bernoulli_(0.75, generator=torch.Generator().manual_seed(7))
+    m = (out.mean / mu).round()  # 0 or 1 (the layer scales by 1 / 0.75)
+    assert set(m.unique().tolist()) <= {0.0, 1.0}
     assert torch.allclose(out.mean, mu * m / 0.75)
-    assert torch.allclose(out.var, v * m / 0.75**2)
+    assert torch.allclose(out.var, v * m / 0.75**2)  # the same mask on the variance
     assert 0.5 < (m == 0).float().mean() / 0.25 < 1.5
+    again = VDPDropout(0.25, generator=torch.Generator().manual_seed(7))(Gaussian(mu, var=v))
+    assert torch.equal(again.mean, out.mean)  # seeded: reproducible
     drop.eval()
     assert drop(Gaussian(mu, var=v)).var is v
     det = VDPDropout(0.25, deterministic=True).eval()
     assert det(Gaussian(mu, var=v)).var is None
+
+
+@pytest.mark.parametrize("layout", ["nchw", "channels_last"])
+def test_dropout_keep_rate_and_independence(layout):
+    """Over 2^20 elements the kept fraction is 1 - p within 5 binomial sigmas, neighbours in
+    memory and across channels are uncorrelated, and the mask has the input's strides."""
+    x = torch.ones(64, 16, 32, 32)
+    if layout == "channels_last":
+        x = x.contiguous(memory_format=torch.channels_last)
+    p = 0.2
+    m = VDPDropout(p, generator=torch.Generator().manual_seed(3)).mask(x)
+    assert m.stride() == x.stride()
+    kept = (m > 0).double()
+    n = kept.numel()
+    assert abs(kept.mean().item() - (1 - p)) < 5 * ((p * (1 - p) / n) ** 0.5)
+    assert torch.allclose(m[m > 0], torch.tensor(1 / (1 - p)))
+    for a, b in ((kept[:, :-1], kept[:, 1:]), (kept[..., :-1], kept[..., 1:])):
+        corr = torch.corrcoef(torch.stack([a.reshape(-1), b.reshape(-1)]))[0, 1]
+        assert abs(corr.item()) < 5 / a.numel() ** 0.5
+    other = VDPDropout(p, generator=torch.Generator().manual_seed(4)).mask(x)
+    assert not torch.equal(other, m)
 
 
 def test_softmax_jacobian_rule(gen):

@@ -6,11 +6,16 @@ and variance (inverted dropout):
     mu' = mu * m / (1 - p);   v' = v * m^2 / (1 - p)^2   (spatial cov: Sigma * (m m^T)/(1-p)^2)
 
 Eval: identity. The mask is drawn from ``generator`` when one is given (seeded runs),
-otherwise from torch's global generator, like ``nn.Dropout``.
+otherwise from torch's global generator, like ``nn.Dropout``. On the CPU that generator
+only seeds (one 62-bit draw per mask) a NumPy PCG64 stream, which draws the uniforms
+2-2.5x faster than ``Tensor.bernoulli_`` (docs/vdp.md, "Performance"); the uniforms are
+laid out in the memory order of the input (NCHW or channels-last), so the mask has its
+strides. Keep iff u < 1 - p, u uniform float32 on [0, 1).
 """
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch import Tensor, nn
 
@@ -36,8 +41,21 @@ class VDPDropout(nn.Module):
     def mask(self, like: Tensor) -> Tensor:
         """m / (1 - p), m ~ Bernoulli(1 - p), shaped like ``like``."""
         keep = 1.0 - self.p
-        m = torch.empty_like(like).bernoulli_(keep, generator=self.generator)
-        return m / keep
+        if like.device.type != "cpu":
+            m = torch.empty_like(like).bernoulli_(keep, generator=self.generator)
+            return m / keep
+        seed = int(torch.randint(0, 2**62, (1,), generator=self.generator))
+        rng = np.random.Generator(np.random.PCG64(seed))
+        if (
+            like.dim() == 4
+            and not like.is_contiguous()
+            and like.is_contiguous(memory_format=torch.channels_last)
+        ):
+            n, c, h, w = like.shape
+            u = torch.from_numpy(rng.random((n, h, w, c), dtype=np.float32)).permute(0, 3, 1, 2)
+        else:
+            u = torch.from_numpy(rng.random(tuple(like.shape), dtype=np.float32))
+        return (u < keep).to(like.dtype).div_(keep)
 
     def forward(self, x: Gaussian | Tensor) -> Gaussian:
         x = as_gaussian(x)
