@@ -9,9 +9,16 @@ import sys
 
 import pytest
 
+
+def _glibc_version() -> tuple[int, ...]:
+    name, version = platform.libc_ver()
+    if not sys.platform.startswith("linux") or name != "glibc" or not version:
+        return ()
+    return tuple(int(x) for x in version.split(".")[:2])
+
+
 pytestmark = pytest.mark.skipif(
-    not sys.platform.startswith("linux") or platform.libc_ver()[0] != "glibc",
-    reason="glibc only",
+    _glibc_version() < (2, 33), reason="needs glibc >= 2.33 (mallinfo2)"
 )
 
 # mallinfo2().hblks is glibc's number of blocks it currently holds as separate mmaps
@@ -35,9 +42,14 @@ print(applied, allocator_tuned(), held)
 
 
 def _probe(mode: str, **env: str) -> list[str]:
+    clean = {
+        k: v for k, v in os.environ.items()
+        if k != "ACTIVESLAM_MALLOC" and not k.startswith("MALLOC_")
+        and k not in ("GLIBC_TUNABLES", "LD_PRELOAD")
+    }  # fmt: skip
     out = subprocess.run(
         [sys.executable, "-c", _PROBE, mode],
-        capture_output=True, text=True, check=True, env={**os.environ, **env},
+        capture_output=True, text=True, check=True, env={**clean, **env},
     )  # fmt: skip
     return out.stdout.split()
 

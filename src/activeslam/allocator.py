@@ -11,10 +11,14 @@ tcmalloc for the same reason; this does the same within glibc, with no extra lib
     mallopt(M_MMAP_MAX, 0)               # serve large blocks from the heap, too
     mallopt(M_TRIM_THRESHOLD, 1 GiB)     # keep freed heap memory for the next update
 
-The cost: the process keeps its peak heap (a few hundred MB for training) until it exits.
-It changes no computed value. :func:`tune_allocator` is called by the command line and the
-benchmarks, not on import: a library should not change its host process's allocator
-unasked. ``ACTIVESLAM_MALLOC=default`` in the environment turns it off.
+The costs: the process keeps its peak heap (a few hundred MB for training) until it
+exits, and a large ``calloc`` (``np.zeros``) is zeroed up front instead of lazily. It
+changes no computed value. It acts on the main thread's arena; other threads' large
+blocks are still mapped (PyTorch allocates its tensors on the calling thread).
+:func:`tune_allocator` is called by ``activeslam.cli.main``, the benchmarks and the
+evaluation workers they spawn, not on import: a library should not change its host
+process's allocator unasked. ``ACTIVESLAM_MALLOC=default`` in the environment turns it
+off; so does a jemalloc or tcmalloc in ``LD_PRELOAD`` (glibc's malloc is then unused).
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ __all__ = ["tune_allocator", "allocator_tuned", "ENV_VAR"]
 ENV_VAR = "ACTIVESLAM_MALLOC"
 _M_TRIM_THRESHOLD = -1  # glibc malloc.h
 _M_MMAP_MAX = -4
+_GLIBC_MMAP_MAX = 65536  # glibc's default, restored if the second setting fails
 _TRIM_BYTES = 1 << 30
 _applied = False
 
@@ -36,7 +41,8 @@ _applied = False
 def tune_allocator() -> bool:
     """Apply the settings above once per process; True when they are in effect.
 
-    A no-op (False) off Linux/glibc, or when ``$ACTIVESLAM_MALLOC`` is ``default``.
+    A no-op (False) off Linux/glibc, under a preloaded allocator, or when
+    ``$ACTIVESLAM_MALLOC`` is ``default``.
     """
     global _applied
     if _applied:
@@ -45,13 +51,20 @@ def tune_allocator() -> bool:
         return False
     if not sys.platform.startswith("linux") or platform.libc_ver()[0] != "glibc":
         return False
+    preload = os.environ.get("LD_PRELOAD", "")
+    if "jemalloc" in preload or "tcmalloc" in preload:
+        return False
     try:
         libc = ctypes.CDLL("libc.so.6")
-        ok = libc.mallopt(_M_MMAP_MAX, 0) == 1 and libc.mallopt(_M_TRIM_THRESHOLD, _TRIM_BYTES) == 1
+        if libc.mallopt(_M_MMAP_MAX, 0) != 1:
+            return False
+        if libc.mallopt(_M_TRIM_THRESHOLD, _TRIM_BYTES) != 1:
+            libc.mallopt(_M_MMAP_MAX, _GLIBC_MMAP_MAX)
+            return False
     except (OSError, AttributeError):
         return False
-    _applied = bool(ok)
-    return _applied
+    _applied = True
+    return True
 
 
 def allocator_tuned() -> bool:

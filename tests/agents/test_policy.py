@@ -196,18 +196,21 @@ def test_running_batch_norm_folds_the_statistics_nn_batchnorm_would():
 
     torch.manual_seed(0)
     actor = Actor("det", NetworkConfig(batch_norm="running")).train()
-    bn = actor._bn[0]
-    seen = []
-    bn.register_forward_pre_hook(lambda m, inputs: seen.append(inputs[0].mean.detach()))
-    ref = torch.nn.BatchNorm2d(bn.num_features)
-    ref.load_state_dict(bn.state_dict())
-    ref.train()
+    seen: dict[int, list] = {i: [] for i in range(len(actor._bn))}
+    refs = []
+    for i, bn in enumerate(actor._bn):
+        bn.register_forward_pre_hook(lambda m, inputs, i=i: seen[i].append(inputs[0].mean))
+        ref = torch.nn.BatchNorm2d(bn.num_features)
+        ref.load_state_dict(bn.state_dict())
+        refs.append(ref.train())
     for _ in range(3):
-        actor(torch.rand(16, 1, 32, 32) * 3 + 0.5)
-        ref(seen[-1])
-        assert torch.allclose(bn.running_mean, ref.running_mean, rtol=1e-5, atol=1e-7)
-        assert torch.allclose(bn.running_var, ref.running_var, rtol=1e-5, atol=1e-7)
-    assert int(bn.num_batches_tracked) == int(ref.num_batches_tracked) == 3
+        actor(torch.rand(4, 1, 32, 32) * 3 + 0.5)  # n = 4 pixels per channel at conv 10
+        for i, (bn, ref) in enumerate(zip(actor._bn, refs, strict=True)):
+            ref(seen[i][-1].detach())
+            # float32 rounding only; n vs n - 1 would differ by >= 1/64 at the deep layers
+            torch.testing.assert_close(bn.running_mean, ref.running_mean, rtol=1e-6, atol=1e-7)
+            torch.testing.assert_close(bn.running_var, ref.running_var, rtol=1e-6, atol=1e-7)
+    assert all(int(bn.num_batches_tracked) == 3 for bn in actor._bn)
 
 
 def test_export_policy_keeps_the_actor_only(tmp_path):

@@ -109,6 +109,31 @@ def test_resume_with_another_config_is_refused(tmp_path):
         train(_cfg(steps=48, seed=3), tmp_path / "r", resume=True)
 
 
+def test_resume_may_change_the_memory_layout(tmp_path):
+    """a2c.channels_last changes rounding only, like threads: a run saved in one layout
+    resumes in the other, its optimiser state laid out like the parameters."""
+    from activeslam.agents.trainer import A2CTrainer
+
+    def cfg(steps, cl):
+        c = _cfg("det", steps=steps)  # Adam: optimiser state for actor and critic
+        return replace(c, a2c=replace(c.a2c, channels_last=cl, optimizer="adam"))
+
+    train(cfg(48, False), tmp_path / "r")
+    trainer = A2CTrainer(cfg(96, True), tmp_path / "r", resume=True)
+    assert trainer.resumed and trainer.steps_done == 48
+    layouts = [
+        (p.stride(), v.stride())
+        for opt in (trainer.actor_opt, trainer.critic_opt)
+        for p, state in opt.state.items()
+        for v in state.values()
+        if torch.is_tensor(v) and v.shape == p.shape
+    ]
+    assert layouts and all(a == b for a, b in layouts)
+    for opt in (trainer.actor_opt, trainer.critic_opt):
+        assert any(not p.is_contiguous() for p in opt.state)  # saved NCHW, now NHWC
+    assert trainer.train()["steps"] == 96
+
+
 def test_train_cli_and_loading_into_the_other_architecture(tmp_path):
     cfg_file = tmp_path / "c.yaml"
     cfg_file.write_text(
@@ -214,20 +239,22 @@ def test_channels_last_trains_the_same_function(tmp_path, agent):
     """NHWC changes only the float rounding: without dropout (whose mask would be drawn in
     another memory order) the updates match NCHW's; the checkpoint is stored NCHW."""
     from activeslam.agents.config import NetworkConfig
+    from activeslam.agents.trainer import A2CTrainer
 
     weights = {}
     for cl in (False, True):
         cfg = _cfg(agent, steps=48, network=NetworkConfig(batch_norm="running", dropout=0.0))
         cfg = replace(cfg, a2c=replace(cfg.a2c, objective="split", channels_last=cl))
-        train(cfg, tmp_path / str(cl))
-        actor = load_actor(tmp_path / str(cl) / "checkpoint")
-        weights[cl] = actor.state_dict()
-        assert all(p.is_contiguous() for p in actor.parameters())
-    changed = 0
+        trainer = A2CTrainer(cfg, tmp_path / str(cl))
+        convs = [p for p in trainer.actor.parameters() if p.dim() == 4 and p.shape[1] > 1]
+        convs += [p for p in trainer.critic.parameters() if p.dim() == 4 and p.shape[1] > 1]
+        fmt = torch.channels_last if cl else torch.contiguous_format
+        assert convs and all(p.is_contiguous(memory_format=fmt) for p in convs)
+        assert cl == any(not p.is_contiguous() for p in convs)  # the layout really differs
+        trainer.train()
+        weights[cl] = load_actor(tmp_path / str(cl) / "checkpoint").state_dict()
     for name, w in weights[False].items():
         torch.testing.assert_close(weights[True][name], w, rtol=1e-4, atol=1e-6, msg=name)
-        changed += not torch.equal(w, weights[True][name])
-    assert changed  # the two runs did not share a code path
 
 
 def test_variance_every_changes_only_the_logged_variance(tmp_path):

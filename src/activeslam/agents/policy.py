@@ -78,8 +78,9 @@ class Actor(nn.Module):
         x = inputs[0]
         mean = x.mean if isinstance(x, Gaussian) else x
         with torch.no_grad():
-            # two passes (mean, then squared deviations): the same unbiased variance as
-            # Tensor.var, whose Welford kernel is 2-5x slower here (docs/agents.md)
+            # two passes (mean, then squared deviations): the unbiased variance of
+            # Tensor.var, whose Welford kernel is 2-5x slower here (docs/agents.md); one
+            # value per channel (n = 1) gives 0, not NaN
             batch_mean = mean.mean(dim=(0, 2, 3))
             n = mean.numel() // mean.shape[1]
             dev = mean - batch_mean.view(1, -1, 1, 1)

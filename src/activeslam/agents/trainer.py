@@ -402,9 +402,12 @@ class A2CTrainer:
     def _restore(self, directory: Path) -> None:
         parts, meta = load_checkpoint(directory)
         saved = from_dict(TrainConfig, meta["config"], where=f"{directory}/meta.json:config")
-        # A resumed run may extend the budget or change how it reports; nothing else.
+        # A resumed run may extend the budget or change how it reports or computes (threads,
+        # memory layout: float rounding only); nothing else.
         free = {"steps", "progress", "tensorboard", "threads"}
         old, new = to_dict(saved), to_dict(self.config)
+        for d in (old, new):
+            d["a2c"] = {k: v for k, v in d["a2c"].items() if k != "channels_last"}
         if {k: v for k, v in old.items() if k not in free} != {
             k: v for k, v in new.items() if k not in free
         }:
@@ -416,6 +419,11 @@ class A2CTrainer:
         load_state_checked(self.critic, parts["critic"], f"{directory} (critic)")
         _unflatten_optimizer(self.actor_opt, parts.get("actor_opt", {}), meta["actor_opt"])
         _unflatten_optimizer(self.critic_opt, parts.get("critic_opt", {}), meta["critic_opt"])
+        for opt in (self.actor_opt, self.critic_opt):  # state in its parameter's layout
+            for p, state in opt.state.items():
+                for k, v in state.items():
+                    if torch.is_tensor(v) and v.shape == p.shape and v.stride() != p.stride():
+                        state[k] = torch.empty_like(p).copy_(v)
         torch.set_rng_state(parts["rng"]["torch"])
         self.generator.set_state(parts["rng"]["sampler"])
         self.steps_done, self.updates_done, self.epoch = (

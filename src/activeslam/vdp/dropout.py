@@ -8,9 +8,10 @@ and variance (inverted dropout):
 Eval: identity. The mask is drawn from ``generator`` when one is given (seeded runs),
 otherwise from torch's global generator, like ``nn.Dropout``. On the CPU that generator
 only seeds (one 62-bit draw per mask) a NumPy PCG64 stream, which draws the uniforms
-2-2.5x faster than ``Tensor.bernoulli_`` (docs/vdp.md, "Performance"); the uniforms are
-laid out in the memory order of the input (NCHW or channels-last), so the mask has its
-strides. Keep iff u < 1 - p, u uniform float32 on [0, 1).
+2-2.5x faster than ``Tensor.bernoulli_`` for the actor's masks (docs/vdp.md,
+"Performance"); keep iff u < 1 - p, u uniform float32 on [0, 1). The uniforms are laid
+out in the memory order of a channels-last 4-D input, so its mask is channels-last too;
+any other input gets a contiguous mask. Other devices use ``bernoulli_``.
 """
 
 from __future__ import annotations
