@@ -14,7 +14,8 @@ from activeslam.envs import ActiveSLAMVectorEnv
 from activeslam.errors import CheckpointError
 
 
-def _cfg(agent="bayes", steps=96, **kw):
+def _cfg(agent="bayes", steps=96, a2c=None, **kw):
+    """A tiny run; ``a2c``: A2CConfig fields over the 2-robot, 8-step base."""
     return preset(
         "thesis",
         agent=agent,
@@ -24,7 +25,7 @@ def _cfg(agent="bayes", steps=96, **kw):
         progress=False,
         tensorboard=False,
         threads=1,
-        a2c=A2CConfig(n_envs=2, n_steps=8),
+        a2c=A2CConfig(n_envs=2, n_steps=8, **(a2c or {})),
         **kw,
     )
 
@@ -71,8 +72,7 @@ class _Killed(Exception):
 @pytest.mark.parametrize("channels_last", [False, True])
 def test_kill_and_resume_matches_uninterrupted(tmp_path, channels_last):
     def _cfg_cl():
-        cfg = _cfg()
-        return replace(cfg, a2c=replace(cfg.a2c, channels_last=channels_last))
+        return _cfg(a2c={"channels_last": channels_last})
 
     full = train(_cfg_cl(), tmp_path / "full")
     calls = {"n": 0}
@@ -114,9 +114,8 @@ def test_resume_may_change_the_memory_layout(tmp_path):
     resumes in the other, its optimiser state laid out like the parameters."""
     from activeslam.agents.trainer import A2CTrainer
 
-    def cfg(steps, cl):
-        c = _cfg("det", steps=steps)  # Adam: optimiser state for actor and critic
-        return replace(c, a2c=replace(c.a2c, channels_last=cl, optimizer="adam"))
+    def cfg(steps, cl):  # Adam: optimiser state for actor and critic
+        return _cfg("det", steps=steps, a2c={"channels_last": cl, "optimizer": "adam"})
 
     train(cfg(48, False), tmp_path / "r")
     trainer = A2CTrainer(cfg(96, True), tmp_path / "r", resume=True)
@@ -237,14 +236,15 @@ def test_rollout_graph_gives_the_recomputed_update(tmp_path, agent):
 @pytest.mark.parametrize("agent", ["bayes", "det"])
 def test_channels_last_trains_the_same_function(tmp_path, agent):
     """NHWC changes only the float rounding: without dropout (whose mask would be drawn in
-    another memory order) the updates match NCHW's; the checkpoint is stored NCHW."""
+    another memory order) the updates match NCHW's; the checkpoint loads into a standard
+    (NCHW) actor."""
     from activeslam.agents.config import NetworkConfig
     from activeslam.agents.trainer import A2CTrainer
 
     weights = {}
     for cl in (False, True):
-        cfg = _cfg(agent, steps=48, network=NetworkConfig(batch_norm="running", dropout=0.0))
-        cfg = replace(cfg, a2c=replace(cfg.a2c, objective="split", channels_last=cl))
+        net = NetworkConfig(batch_norm="running", dropout=0.0)
+        cfg = _cfg(agent, 48, {"objective": "split", "channels_last": cl}, network=net)
         trainer = A2CTrainer(cfg, tmp_path / str(cl))
         convs = [p for p in trainer.actor.parameters() if p.dim() == 4 and p.shape[1] > 1]
         convs += [p for p in trainer.critic.parameters() if p.dim() == 4 and p.shape[1] > 1]

@@ -56,6 +56,23 @@ def _flatten_optimizer(opt: torch.optim.Optimizer) -> tuple[dict[str, torch.Tens
     return tensors, {"param_groups": sd["param_groups"], "scalars": scalars}
 
 
+# A resumed run may extend the budget or change how it reports or computes (threads,
+# memory layout: float rounding only); nothing else. Dotted names reach into sections.
+RESUME_FREE = ("steps", "progress", "tensorboard", "threads", "a2c.channels_last")
+
+
+def _resume_relevant(config: dict[str, Any]) -> dict[str, Any]:
+    """``config`` (a ``to_dict`` of a TrainConfig) without the ``RESUME_FREE`` keys."""
+    out = dict(config)
+    for name in RESUME_FREE:
+        section, _, key = name.rpartition(".")
+        if section:
+            out[section] = {k: v for k, v in out[section].items() if k != key}
+        else:
+            out.pop(name, None)
+    return out
+
+
 def _unflatten_optimizer(opt: torch.optim.Optimizer, tensors: dict, meta: dict) -> None:
     state: dict[int, dict[str, Any]] = {}
     for key, v in tensors.items():
@@ -65,6 +82,10 @@ def _unflatten_optimizer(opt: torch.optim.Optimizer, tensors: dict, meta: dict) 
         pid, _, k = key.partition(".")
         state.setdefault(int(pid), {})[k] = v
     opt.load_state_dict({"state": state, "param_groups": meta["param_groups"]})
+    for p, st in opt.state.items():  # stored NCHW: lay the state out like its parameter
+        for k, v in st.items():
+            if torch.is_tensor(v) and v.shape == p.shape and v.stride() != p.stride():
+                st[k] = torch.empty_like(p).copy_(v)
 
 
 @dataclass
@@ -402,16 +423,9 @@ class A2CTrainer:
     def _restore(self, directory: Path) -> None:
         parts, meta = load_checkpoint(directory)
         saved = from_dict(TrainConfig, meta["config"], where=f"{directory}/meta.json:config")
-        # A resumed run may extend the budget or change how it reports or computes (threads,
-        # memory layout: float rounding only); nothing else.
-        free = {"steps", "progress", "tensorboard", "threads"}
-        old, new = to_dict(saved), to_dict(self.config)
-        for d in (old, new):
-            d["a2c"] = {k: v for k, v in d["a2c"].items() if k != "channels_last"}
-        if {k: v for k, v in old.items() if k not in free} != {
-            k: v for k, v in new.items() if k not in free
-        }:
-            diff = [k for k, v in old.items() if k not in free and new.get(k) != v]
+        old, new = _resume_relevant(to_dict(saved)), _resume_relevant(to_dict(self.config))
+        if old != new:
+            diff = [k for k, v in old.items() if new.get(k) != v]
             raise ConfigError(
                 f"{directory}: cannot resume: the run's config differs from the checkpoint's in {diff}"
             )
@@ -419,11 +433,6 @@ class A2CTrainer:
         load_state_checked(self.critic, parts["critic"], f"{directory} (critic)")
         _unflatten_optimizer(self.actor_opt, parts.get("actor_opt", {}), meta["actor_opt"])
         _unflatten_optimizer(self.critic_opt, parts.get("critic_opt", {}), meta["critic_opt"])
-        for opt in (self.actor_opt, self.critic_opt):  # state in its parameter's layout
-            for p, state in opt.state.items():
-                for k, v in state.items():
-                    if torch.is_tensor(v) and v.shape == p.shape and v.stride() != p.stride():
-                        state[k] = torch.empty_like(p).copy_(v)
         torch.set_rng_state(parts["rng"]["torch"])
         self.generator.set_state(parts["rng"]["sampler"])
         self.steps_done, self.updates_done, self.epoch = (
