@@ -111,29 +111,64 @@ def test_elbo_helpers(gen):
     assert torch.allclose(elbo(out, y, net, kl_weight=1e-3), -loss)
 
 
-def test_kl_divergence_batched_unit_path_is_the_per_layer_sum(gen):
-    """The thesis actor's layers go through unit_kl_terms: same value and gradients, bit
-    for bit, as summing each layer's kl(); mixed layers fall back to the per-layer path."""
+def test_kl_divergence_fused_unit_path_is_the_per_layer_sum(gen):
+    """The thesis actor's layers go through unit_kl_total (one fused op): the same value
+    and gradients as summing each layer's kl() through autograd, to float64 rounding;
+    mixed layers fall back to the per-layer path."""
     from activeslam.vdp import thesis_code_actor
-    from activeslam.vdp.posterior import unit_kl_terms
+    from activeslam.vdp.posterior import unit_kl_total
 
     torch.manual_seed(0)
-    net = thesis_code_actor()
+    net = thesis_code_actor().double()
     with torch.no_grad():
         for n, p in net.named_parameters():
             if n.endswith("rho"):
-                p.copy_(-5.0 + 2.0 * torch.randn(p.shape, generator=gen))
+                p.copy_(-5.0 + 2.0 * torch.randn(p.shape, generator=gen, dtype=p.dtype))
     layers = [m for m in net.modules() if hasattr(m, "rho")]
-    assert unit_kl_terms(layers) is not None
-    fast = kl_divergence(net)
+    fast = unit_kl_total(layers)
+    assert fast is not None and fast.grad_fn is not None
     ref = torch.stack([m.kl() for m in layers]).sum()
-    assert torch.equal(fast, ref)
+    torch.testing.assert_close(fast, ref, rtol=1e-12, atol=0.0)
     params = list(net.parameters())
     g_fast = torch.autograd.grad(fast, params, allow_unused=True)
     g_ref = torch.autograd.grad(ref, params, allow_unused=True)
     for a, b in zip(g_fast, g_ref, strict=True):
-        assert (a is None and b is None) or torch.equal(a, b)
+        assert (a is None) == (b is None)
+        if a is not None:
+            torch.testing.assert_close(a, b, rtol=1e-12, atol=1e-15)
+    # float32, the training dtype: the same value to float32 rounding
+    net32 = thesis_code_actor()
+    layers32 = [m for m in net32.modules() if hasattr(m, "rho")]
+    ref32 = torch.stack([m.kl() for m in layers32]).sum()
+    torch.testing.assert_close(kl_divergence(net32), ref32, rtol=1e-5, atol=0.0)
     mixed = [VDPLinear(3, 2), VDPLinear(2, 2, variance="weight")]
-    assert unit_kl_terms(mixed) is None
-    assert unit_kl_terms([VDPLinear(3, 2, bias_variance=True)]) is None
-    assert unit_kl_terms([VDPLinear(3, 2, prior_var=1.0), VDPLinear(2, 2, prior_var=2.0)]) is None
+    assert unit_kl_total(mixed) is None
+    assert unit_kl_total([VDPLinear(3, 2, bias_variance=True)]) is None
+    assert unit_kl_total([VDPLinear(3, 2, prior_var=1.0), VDPLinear(2, 2, prior_var=2.0)]) is None
+
+
+def test_fused_unit_kl_gradcheck_and_double_backward(gen):
+    """gradcheck and gradgradcheck (float64) of the fused KL's hand-written backward, over
+    a conv and a linear layer with different unit dimensions and a prior variance != 1."""
+    from activeslam.vdp.posterior import _UnitKL
+
+    layers = [
+        VDPConv2d(2, 3, 3, prior_var=1.5).double(),
+        VDPLinear(4, 2, prior_var=1.5).double(),
+    ]
+    with torch.no_grad():
+        for m in layers:
+            m.rho.copy_(-2.0 + torch.randn(m.rho.shape, generator=gen, dtype=torch.float64))
+    dims = tuple(float(m.weight.shape[1:].numel()) for m in layers)
+    tensors = (*(m.weight for m in layers), *(m.rho for m in layers))
+
+    def fused(*t):
+        return _UnitKL.apply(1.5, dims, *t)
+
+    assert torch.autograd.gradcheck(fused, tensors)
+    assert torch.autograd.gradgradcheck(fused, tensors)
+    # a frozen weight gets no gradient, the rest still do
+    layers[0].weight.requires_grad_(False)
+    kl = fused(*tensors)
+    g = torch.autograd.grad(kl, [layers[1].weight, layers[0].rho])
+    torch.testing.assert_close(g[0], layers[1].weight / 1.5)

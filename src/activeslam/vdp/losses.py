@@ -17,7 +17,7 @@ import torch
 from torch import Tensor, nn
 
 from activeslam.vdp.gaussian import Gaussian
-from activeslam.vdp.posterior import VariationalLayer, unit_kl_terms
+from activeslam.vdp.posterior import VariationalLayer, unit_kl_total
 
 REDUCTIONS = ("mean", "sum", "none")
 
@@ -26,12 +26,13 @@ def kl_divergence(module: nn.Module) -> Tensor:
     """Sum of ``kl()`` over every :class:`VariationalLayer` in ``module`` (itself included).
 
     Layers of the thesis's kind ("unit" variances) are evaluated together
-    (:func:`~activeslam.vdp.posterior.unit_kl_terms`: same values, fewer small ops).
+    (:func:`~activeslam.vdp.posterior.unit_kl_total`: the same sum, fewer passes).
     """
     layers = [m for m in module.modules() if isinstance(m, VariationalLayer)]
-    terms = unit_kl_terms(layers)
-    if terms is None:
-        terms = [m.kl() for m in layers]
+    total = unit_kl_total(layers)
+    if total is not None:
+        return total
+    terms = [m.kl() for m in layers]
     if not terms:
         p = next(module.parameters(), None)
         return torch.zeros(()) if p is None else p.new_zeros(())

@@ -13,8 +13,8 @@ a point estimate unless ``bias_variance=True`` (then it gets one ``rho`` per uni
 KL to the prior N(0, prior_var I), per unit of dimension d (DESIGN.md, VDP):
 0.5 * (d s / sp2 + |M|^2 / sp2 - d + d ln(sp2 / s)); summed over units and, for
 ``bias_variance=True``, over biases. Point-estimate parameters contribute nothing.
-Reduction convention: **sum** (nats), everywhere. :func:`unit_kl_terms` evaluates the
-"unit" formula for many layers in one pass (the same per-layer values, fewer small ops).
+Reduction convention: **sum** (nats), everywhere. :func:`unit_kl_total` evaluates the
+"unit" formula of many layers as one fused op (the same sum, fewer passes over the weights).
 """
 
 from __future__ import annotations
@@ -101,14 +101,63 @@ class VariationalLayer(nn.Module):
         return total
 
 
-def unit_kl_terms(layers: list[nn.Module]) -> list[Tensor] | None:
-    """``[m.kl() for m in layers]`` computed in one vectorised pass, or None when that does
-    not apply (every layer must be a ``VariationalLayer`` with ``variance="unit"``, a
-    ``rho``, no ``bias_rho``, the base ``kl()`` and one shared ``prior_var``).
+class _UnitKL(torch.autograd.Function):
+    """Sum over layers l of the "unit" KL, with a hand-written backward.
 
-    The per-unit formula is the one of :meth:`VariationalLayer.kl` evaluated elementwise on
-    the concatenated units (d, the unit dimension, as a tensor instead of a Python number),
-    and each layer's units are summed on their own, so the values are the same.
+    Per layer (n_l units of dimension d_l, s = softplus(rho)), the formula of
+    :meth:`VariationalLayer.kl` summed over its units, regrouped:
+
+        KL_l = 0.5 * (d_l sum_j (s_j / sp2 - ln s_j) + n_l d_l (ln sp2 - 1) + |M_l|^2 / sp2)
+
+    so the weights enter through one squared norm per layer, not one per unit. Backward:
+    dKL/dM_l = M_l / sp2 (one pass over each weight), dKL/drho_j = 0.5 d_l (1 / sp2 - 1 / s_j)
+    sigmoid(rho_j). The backward is itself made of differentiable ops on the inputs, so
+    double backward works (per-weight ops then; one multi-tensor op otherwise).
+    """
+
+    @staticmethod
+    def forward(ctx, sp2: float, dims: tuple, *tensors: Tensor) -> Tensor:
+        n = len(dims)
+        weights, rhos = tensors[:n], tensors[n:]
+        sizes = [r.shape[0] for r in rhos]
+        s = F.softplus(torch.cat(rhos))
+        h = s / sp2 - torch.log(s)
+        t = torch.stack([part.sum() for part in h.split(sizes)])
+        q = torch.stack(torch._foreach_norm(weights)).square()  # the optimisers' multi-tensor op
+        d = t.new_tensor(dims)
+        const = t.new_tensor([nl * dl for nl, dl in zip(sizes, dims, strict=True)])
+        kl = 0.5 * (d * t + const * (math.log(sp2) - 1.0) + q / sp2)
+        ctx.sp2, ctx.dims, ctx.sizes = sp2, dims, sizes
+        ctx.save_for_backward(*tensors)
+        return kl.sum()
+
+    @staticmethod
+    def backward(ctx, g: Tensor):
+        n = len(ctx.dims)
+        tensors = ctx.saved_tensors
+        weights, rhos = tensors[:n], tensors[n:]
+        rho = torch.cat(rhos)
+        s = F.softplus(rho)
+        dh = (1.0 / ctx.sp2 - 1.0 / s) * torch.sigmoid(rho) * (0.5 * g)
+        c = g / ctx.sp2
+        need = ctx.needs_input_grad[2:]
+        if torch.is_grad_enabled():  # create_graph: foreach ops have no double backward
+            dw = [w * c for w in weights]
+        else:
+            dw = torch._foreach_mul(weights, c) if any(need[:n]) else [None] * n
+        dw = [d if nd else None for d, nd in zip(dw, need[:n], strict=True)]
+        parts = zip(dh.split(ctx.sizes), ctx.dims, need[n:], strict=True)
+        drho = [part * dl if nd else None for part, dl, nd in parts]
+        return (None, None, *dw, *drho)
+
+
+def unit_kl_total(layers: list[nn.Module]) -> Tensor | None:
+    """``sum(m.kl() for m in layers)`` as one fused op (:class:`_UnitKL`), or None when that
+    does not apply: every layer must be a ``VariationalLayer`` with ``variance="unit"``, a
+    ``rho``, no ``bias_rho``, the base ``kl()`` and one shared ``prior_var``.
+
+    The same value as the per-layer sum up to rounding (the regrouped formula sums in
+    another order), with the same gradients.
     """
     if not layers:
         return None
@@ -123,11 +172,5 @@ def unit_kl_terms(layers: list[nn.Module]) -> list[Tensor] | None:
             and m.prior_var == sp2
         ):
             return None
-    ref = layers[0].rho
-    sizes = [m.rho.shape[0] for m in layers]
-    dims = torch.tensor([float(m.weight[0].numel()) for m in layers], dtype=ref.dtype)
-    d = dims.to(ref.device).repeat_interleave(torch.tensor(sizes, device=ref.device))
-    s = F.softplus(torch.cat([m.rho for m in layers]))
-    m2 = torch.cat([m.weight.flatten(1).pow(2).sum(1) for m in layers])
-    kl = 0.5 * (d * s / sp2 + m2 / sp2 - d + d * (math.log(sp2) - torch.log(s)))
-    return [part.sum() for part in kl.split(sizes)]
+    dims = tuple(float(m.weight.shape[1:].numel()) for m in layers)
+    return _UnitKL.apply(sp2, dims, *(m.weight for m in layers), *(m.rho for m in layers))
