@@ -1,7 +1,8 @@
 """Benchmark the thesis-code actor, VDP vs deterministic, on CPU with 2 threads.
 
     python benchmarks/bench_vdp.py [--quick] [--threads 2] [--clock wall|cpu]
-        [--variants fuse=off,conv=grouped,elu=autograd] [--mc-table]
+        [--allocator tuned|default] [--variants fuse=off,conv=grouped,elu=autograd]
+        [--mc-table]
 
 Figures (milliseconds, medians over repeats):
 
@@ -14,6 +15,9 @@ Figures (milliseconds, medians over repeats):
 
 ``--variants`` also times the VDP actor with other implementations (see
 :func:`apply_variant`); ``--mc-table`` prints the Monte Carlo error table of docs/vdp.md.
+``--allocator tuned`` (default) runs under :func:`activeslam.allocator.tune_allocator`, as
+the trainer, the CLI and evaluation do; ``default`` keeps glibc's settings (a library user's
+script that does not call it).
 The last line printed is one JSON object with all figures.
 """
 
@@ -27,6 +31,7 @@ import time
 import torch
 import torch.nn.functional as F
 
+from activeslam.allocator import tune_allocator
 from activeslam.vdp import (
     VDPELU,
     Gaussian,
@@ -249,13 +254,20 @@ def main() -> None:
         help="wall: perf_counter; cpu: process_time (CPU seconds of this process, less "
         "sensitive to other processes on a busy machine; meaningful with --threads 1)",
     )
+    parser.add_argument(
+        "--allocator", choices=("tuned", "default"), default="tuned",
+        help="tuned: activeslam.allocator.tune_allocator(), as the trainer and CLI run "
+        "(default); default: glibc's own settings",
+    )  # fmt: skip
     parser.add_argument("--mc-table", action="store_true", help="print the MC error table")
     args = parser.parse_args()
+    tuned = args.allocator == "tuned" and tune_allocator()
     torch.set_num_threads(args.threads)
     if args.mc_table:
         print(mc_table(50_000 if args.quick else 200_000))
     variants = [s for s in args.variants.split(",") if s]
     res = run_benchmarks(args.quick, variants, args.clock)
+    res["allocator"] = "tuned" if tuned else "default"
     res["quick"] = args.quick
     print(json.dumps(res))
 
