@@ -145,6 +145,12 @@ def test_kl_divergence_fused_unit_path_is_the_per_layer_sum(gen):
     assert unit_kl_total(mixed) is None
     assert unit_kl_total([VDPLinear(3, 2, bias_variance=True)]) is None
     assert unit_kl_total([VDPLinear(3, 2, prior_var=1.0), VDPLinear(2, 2, prior_var=2.0)]) is None
+    mixed_dtype = [VDPLinear(3, 2), VDPLinear(2, 2).double()]
+    assert unit_kl_total(mixed_dtype) is None
+    torch.testing.assert_close(
+        kl_divergence(VDPSequential(*mixed_dtype)),
+        mixed_dtype[0].kl().double() + mixed_dtype[1].kl(),
+    )
 
 
 def test_fused_unit_kl_gradcheck_and_double_backward(gen):

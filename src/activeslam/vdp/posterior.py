@@ -154,7 +154,8 @@ class _UnitKL(torch.autograd.Function):
 def unit_kl_total(layers: list[nn.Module]) -> Tensor | None:
     """``sum(m.kl() for m in layers)`` as one fused op (:class:`_UnitKL`), or None when that
     does not apply: every layer must be a ``VariationalLayer`` with ``variance="unit"``, a
-    ``rho``, no ``bias_rho``, the base ``kl()`` and one shared ``prior_var``.
+    ``rho``, no ``bias_rho``, the base ``kl()``, one shared ``prior_var`` and one dtype and
+    device for all weights and ``rho``s.
 
     The same value as the per-layer sum up to rounding (the regrouped formula sums in
     another order), with the same gradients.
@@ -162,6 +163,7 @@ def unit_kl_total(layers: list[nn.Module]) -> Tensor | None:
     if not layers:
         return None
     sp2 = getattr(layers[0], "prior_var", None)
+    ref = getattr(layers[0], "weight", None)
     for m in layers:
         if not (
             isinstance(m, VariationalLayer)
@@ -170,6 +172,7 @@ def unit_kl_total(layers: list[nn.Module]) -> Tensor | None:
             and m.rho is not None
             and m.bias_rho is None
             and m.prior_var == sp2
+            and all(p.dtype == ref.dtype and p.device == ref.device for p in (m.weight, m.rho))
         ):
             return None
     dims = tuple(float(m.weight.shape[1:].numel()) for m in layers)
