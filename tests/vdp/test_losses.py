@@ -173,8 +173,33 @@ def test_fused_unit_kl_gradcheck_and_double_backward(gen):
 
     assert torch.autograd.gradcheck(fused, tensors)
     assert torch.autograd.gradgradcheck(fused, tensors)
-    # a frozen weight gets no gradient, the rest still do
+    # create_graph (the per-weight branch of the backward): the same gradients as autograd
+    # through kl(), and second derivatives that are right, not only self-consistent:
+    # d2 KL / dM2 = I / sp2, so the Hessian-vector product in a weight is v / sp2
+    ref = layers[0].kl() + layers[1].kl()
+    g_ref = torch.autograd.grad(ref, tensors)
+    g = torch.autograd.grad(fused(*tensors), tensors, create_graph=True)
+    for a, b in zip(g, g_ref, strict=True):
+        torch.testing.assert_close(a, b, rtol=1e-12, atol=1e-15)
+    v = torch.randn(layers[1].weight.shape, generator=gen, dtype=torch.float64)
+    (hv,) = torch.autograd.grad((g[1] * v).sum(), layers[1].weight)
+    torch.testing.assert_close(hv, v / 1.5)
+    hr = torch.autograd.grad(g[2].sum(), layers[0].rho)[0]
+    ref_rho = layers[0].rho.detach().requires_grad_(True)
+    sl = torch.nn.functional.softplus(ref_rho)
+    d0 = float(layers[0].weight.shape[1:].numel())
+    g_rho = torch.autograd.grad(
+        0.5 * d0 * (sl / 1.5 - torch.log(sl)).sum(), ref_rho, create_graph=True
+    )
+    torch.testing.assert_close(hr, torch.autograd.grad(g_rho[0].sum(), ref_rho)[0])
+    # a frozen weight gets no gradient, the rest still do; a frozen rho likewise
     layers[0].weight.requires_grad_(False)
     kl = fused(*tensors)
     g = torch.autograd.grad(kl, [layers[1].weight, layers[0].rho])
     torch.testing.assert_close(g[0], layers[1].weight / 1.5)
+    torch.testing.assert_close(g[1], g_ref[2])
+    layers[0].weight.requires_grad_(True)
+    layers[1].rho.requires_grad_(False)
+    g = torch.autograd.grad(fused(*tensors), [layers[0].weight, layers[0].rho])
+    torch.testing.assert_close(g[0], g_ref[0])
+    torch.testing.assert_close(g[1], g_ref[2])
