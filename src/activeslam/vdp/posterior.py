@@ -120,36 +120,34 @@ class _UnitKL(torch.autograd.Function):
         n = len(dims)
         weights, rhos = tensors[:n], tensors[n:]
         sizes = [r.shape[0] for r in rhos]
-        rho = torch.cat(rhos)
-        d = rho.new_tensor([dl for dl, nl in zip(dims, sizes, strict=True) for _ in range(nl)])
-        s = F.softplus(rho)
-        units = torch.dot(d, s / sp2 - torch.log(s))  # sum_l d_l sum_j (s_j / sp2 - ln s_j)
-        norms = torch.stack(torch._foreach_norm(weights))  # the optimisers' multi-tensor op
-        const = sum(nl * dl for nl, dl in zip(sizes, dims, strict=True)) * (math.log(sp2) - 1.0)
-        ctx.sp2, ctx.sizes = sp2, sizes
-        ctx.save_for_backward(d, *tensors)
-        return 0.5 * (units + const + norms.square().sum() / sp2)
+        s = F.softplus(torch.cat(rhos))
+        h = s / sp2 - torch.log(s)
+        t = torch.stack([part.sum() for part in h.split(sizes)])
+        q = torch.stack(torch._foreach_norm(weights)).square()  # the optimisers' multi-tensor op
+        d = t.new_tensor(dims)
+        const = t.new_tensor([nl * dl for nl, dl in zip(sizes, dims, strict=True)])
+        kl = 0.5 * (d * t + const * (math.log(sp2) - 1.0) + q / sp2)
+        ctx.sp2, ctx.dims, ctx.sizes = sp2, dims, sizes
+        ctx.save_for_backward(*tensors)
+        return kl.sum()
 
     @staticmethod
     def backward(ctx, g: Tensor):
-        d, *tensors = ctx.saved_tensors
-        n = len(ctx.sizes)
+        n = len(ctx.dims)
+        tensors = ctx.saved_tensors
         weights, rhos = tensors[:n], tensors[n:]
-        need_w, need_rho = ctx.needs_input_grad[2 : 2 + n], ctx.needs_input_grad[2 + n :]
+        rho = torch.cat(rhos)
+        s = F.softplus(rho)
+        dh = (1.0 / ctx.sp2 - 1.0 / s) * torch.sigmoid(rho) * (0.5 * g)
         c = g / ctx.sp2
-        if not any(need_w):
-            dw = [None] * n
-        elif torch.is_grad_enabled():  # create_graph: foreach ops have no double backward
-            dw = [w * c if nd else None for w, nd in zip(weights, need_w, strict=True)]
+        need = ctx.needs_input_grad[2:]
+        if torch.is_grad_enabled():  # create_graph: foreach ops have no double backward
+            dw = [w * c for w in weights]
         else:
-            prods = torch._foreach_mul(weights, c)
-            dw = [dl if nd else None for dl, nd in zip(prods, need_w, strict=True)]
-        drho = [None] * n
-        if any(need_rho):
-            rho = torch.cat(rhos)
-            s = F.softplus(rho)
-            dh = d * (1.0 / ctx.sp2 - 1.0 / s) * torch.sigmoid(rho) * (0.5 * g)
-            drho = [p if nd else None for p, nd in zip(dh.split(ctx.sizes), need_rho, strict=True)]
+            dw = torch._foreach_mul(weights, c) if any(need[:n]) else [None] * n
+        dw = [d if nd else None for d, nd in zip(dw, need[:n], strict=True)]
+        parts = zip(dh.split(ctx.sizes), ctx.dims, need[n:], strict=True)
+        drho = [part * dl if nd else None for part, dl, nd in parts]
         return (None, None, *dw, *drho)
 
 
