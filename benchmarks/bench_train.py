@@ -26,7 +26,7 @@ from dataclasses import replace
 
 from activeslam.agents import preset, train
 from activeslam.agents.config import A2CConfig
-from activeslam.allocator import tune_allocator
+from activeslam.allocator import add_allocator_option, apply_allocator_option
 from activeslam.config import from_dict, to_dict, update_from_yaml
 
 
@@ -55,13 +55,9 @@ def main() -> None:
     )
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--quick", action="store_true")
-    parser.add_argument(
-        "--allocator", choices=("tuned", "default"), default="tuned",
-        help="tuned: activeslam.allocator.tune_allocator(), as the CLI does (default); "
-        "default: glibc's own settings (for an A/B in two runs)",
-    )  # fmt: skip
+    add_allocator_option(parser)
     args = parser.parse_args()
-    tuned = args.allocator == "tuned" and tune_allocator()
+    allocator = apply_allocator_option(args.allocator)
     if args.repeats < 1:
         parser.error("--repeats must be >= 1")
     steps = 1024 if args.quick else args.steps
@@ -72,7 +68,7 @@ def main() -> None:
         "n_envs": args.n_envs,
         "config": args.config,
         "repeats": args.repeats,
-        "allocator": "tuned" if tuned else "default",
+        "allocator": allocator,
     }
     variants = {"base": {}} | {v: _variant(v) for v in args.variants}
     sps: dict[tuple[str, str], list[float]] = {}

@@ -31,7 +31,7 @@ import time
 import torch
 import torch.nn.functional as F
 
-from activeslam.allocator import tune_allocator
+from activeslam.allocator import add_allocator_option, apply_allocator_option
 from activeslam.vdp import (
     VDPELU,
     Gaussian,
@@ -254,20 +254,16 @@ def main() -> None:
         help="wall: perf_counter; cpu: process_time (CPU seconds of this process, less "
         "sensitive to other processes on a busy machine; meaningful with --threads 1)",
     )
-    parser.add_argument(
-        "--allocator", choices=("tuned", "default"), default="tuned",
-        help="tuned: activeslam.allocator.tune_allocator(), as the trainer and CLI run "
-        "(default); default: glibc's own settings",
-    )  # fmt: skip
+    add_allocator_option(parser)
     parser.add_argument("--mc-table", action="store_true", help="print the MC error table")
     args = parser.parse_args()
-    tuned = args.allocator == "tuned" and tune_allocator()
+    allocator = apply_allocator_option(args.allocator)
     torch.set_num_threads(args.threads)
     if args.mc_table:
         print(mc_table(50_000 if args.quick else 200_000))
     variants = [s for s in args.variants.split(",") if s]
     res = run_benchmarks(args.quick, variants, args.clock)
-    res["allocator"] = "tuned" if tuned else "default"
+    res["allocator"] = allocator
     res["quick"] = args.quick
     print(json.dumps(res))
 

@@ -64,3 +64,24 @@ def test_tuned_allocator_serves_it_from_the_heap():
 
 def test_environment_variable_turns_it_off():
     assert _probe("tune", ACTIVESLAM_MALLOC="default") == ["False", "False", "1"]
+
+
+def test_benchmark_option_reports_the_setting_in_effect():
+    """apply_allocator_option: "tuned" tunes, "default" does not, and the environment switch
+    overrides "tuned"; what it reports agrees with allocator_tuned() each time."""
+    code = (
+        "import sys; from activeslam.allocator import apply_allocator_option, allocator_tuned;"
+        "print(apply_allocator_option(sys.argv[1]), allocator_tuned())"
+    )
+    clean = {k: v for k, v in os.environ.items() if k not in ("ACTIVESLAM_MALLOC", "LD_PRELOAD")}
+    for choice, expect in (("tuned", "tuned True"), ("default", "default False")):
+        out = subprocess.run(
+            [sys.executable, "-c", code, choice],
+            capture_output=True, text=True, check=True, env=clean,
+        )  # fmt: skip
+        assert out.stdout.split() == expect.split()
+    off = subprocess.run(
+        [sys.executable, "-c", code, "tuned"],
+        capture_output=True, text=True, check=True, env={**clean, "ACTIVESLAM_MALLOC": "default"},
+    )  # fmt: skip
+    assert off.stdout.split() == ["default", "False"]  # asked for, but switched off

@@ -23,12 +23,19 @@ off; so does a jemalloc or tcmalloc in ``LD_PRELOAD`` (glibc's malloc is then un
 
 from __future__ import annotations
 
+import argparse
 import ctypes
 import os
 import platform
 import sys
 
-__all__ = ["tune_allocator", "allocator_tuned", "ENV_VAR"]
+__all__ = [
+    "tune_allocator",
+    "allocator_tuned",
+    "add_allocator_option",
+    "apply_allocator_option",
+    "ENV_VAR",
+]
 
 ENV_VAR = "ACTIVESLAM_MALLOC"
 _M_TRIM_THRESHOLD = -1  # glibc malloc.h
@@ -70,3 +77,17 @@ def tune_allocator() -> bool:
 def allocator_tuned() -> bool:
     """Whether :func:`tune_allocator` is in effect in this process."""
     return _applied
+
+
+def add_allocator_option(parser: argparse.ArgumentParser) -> None:
+    """``--allocator tuned|default`` for a benchmark script (see :func:`apply_allocator_option`)."""
+    parser.add_argument(
+        "--allocator", choices=("tuned", "default"), default="tuned",
+        help="tuned: tune_allocator(), as the CLI, the trainer and evaluation run (default); "
+        "default: glibc's own settings (for an A/B in two runs)",
+    )  # fmt: skip
+
+
+def apply_allocator_option(choice: str) -> str:
+    """Tune unless ``choice`` is "default"; returns the setting in effect, for the results."""
+    return "tuned" if choice == "tuned" and tune_allocator() else "default"

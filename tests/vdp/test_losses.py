@@ -192,7 +192,7 @@ def test_fused_unit_kl_gradcheck_and_double_backward(gen):
         0.5 * d0 * (sl / 1.5 - torch.log(sl)).sum(), ref_rho, create_graph=True
     )
     torch.testing.assert_close(hr, torch.autograd.grad(g_rho[0].sum(), ref_rho)[0])
-    # a frozen weight gets no gradient, the rest still do; a frozen rho likewise
+    # with a frozen weight, then a frozen rho, the gradients of the other inputs are the same
     layers[0].weight.requires_grad_(False)
     kl = fused(*tensors)
     g = torch.autograd.grad(kl, [layers[1].weight, layers[0].rho])
