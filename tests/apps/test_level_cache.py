@@ -129,3 +129,20 @@ def test_workers_resume_and_broken_files_count_as_missing(tiny_checkpoints, tmp_
     calls = _count_runs(monkeypatch)
     evaluate(ck, cfg, out)
     assert calls == []
+
+
+def test_two_noises_share_one_clean_level_through_one_levels_dir(tiny_checkpoints, tmp_path,
+                                                                 monkeypatch):  # fmt: skip
+    ck = tiny_checkpoints["bayes"]
+    shared = tmp_path / "levels"
+    gauss = EvalConfig(noise="gaussian", levels=(0.1,), **TINY)
+    fgsm = EvalConfig(noise="fgsm", levels=(0.01,), pgd_steps=3, **TINY)
+    evaluate(ck, gauss, tmp_path / "gaussian", levels_dir=shared)
+    calls = _count_runs(monkeypatch)
+    m = evaluate(ck, fgsm, tmp_path / "fgsm", levels_dir=shared)
+    assert calls == ["fgsm:0.01"]  # the clean level was the Gaussian run's
+    assert not (tmp_path / "fgsm" / "levels").exists()
+    calls.clear()
+    alone = evaluate(ck, fgsm)  # no cache: the clean level is run, and equal
+    assert calls == ["clean", "fgsm:0.01"]
+    assert _strip(m) == _strip(alone)

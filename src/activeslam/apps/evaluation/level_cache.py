@@ -9,7 +9,8 @@ with the same arguments loads each stored level instead of running it again.
 A stored level is reused only if its *key* matches: everything that determines the
 level's numbers, i.e. the checkpoint (SHA-256 of ``model.safetensors`` and ``meta.json``) and
 the evaluation config without ``levels`` and ``include_clean`` (which only list the
-levels), plus the level itself and the override threshold. ``robots`` and ``threads``
+levels) and, for the clean level, without the perturbation's own fields (so sweeps under
+two noises may share one clean level through one ``levels`` directory), plus the level itself and the override threshold. ``robots`` and ``threads``
 stay in the key: they change a level's numbers only by the float rounding of the batched
 network passes, but a resumed sweep should equal an uninterrupted one bit for bit. A level stored under another key is
 run again and overwritten. A store removes the old ``.json`` first, then writes the
@@ -45,6 +46,9 @@ __all__ = ["LevelCache", "level_key"]
 _FORMAT = 2
 """2: levels also store the per-frame warning signals (``frame_signals``)."""
 _LISTING_FIELDS = ("levels", "include_clean")
+_PERTURBATION_FIELDS = ("noise", "clip_min", "pgd_steps", "pgd_step_size", "stealth_penalty")
+"""Config fields that only shape the perturbation: a clean level does not depend on them,
+so a Gaussian and an FGSM sweep of one agent share their clean level."""
 
 
 def _checkpoint_digest(checkpoint) -> str | None:
@@ -63,7 +67,8 @@ def _checkpoint_digest(checkpoint) -> str | None:
 
 def level_key(checkpoint, cfg, noise: str, level: float, threshold: float | None) -> dict:
     """Everything a level's numbers depend on (JSON-able)."""
-    config = {k: v for k, v in asdict(cfg).items() if k not in _LISTING_FIELDS}
+    skip = _LISTING_FIELDS + (_PERTURBATION_FIELDS if noise == "none" else ())
+    config = {k: v for k, v in asdict(cfg).items() if k not in skip}
     digest = _checkpoint_digest(checkpoint)
     return {
         "format": _FORMAT,

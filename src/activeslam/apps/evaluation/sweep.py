@@ -98,15 +98,17 @@ def _check_agent(checkpoint, workers: int) -> bool:
     return False
 
 
-def _run_levels(checkpoint, cfg: EvalConfig, out, workers: int, initializer):
+def _run_levels(checkpoint, cfg: EvalConfig, out, workers: int, initializer, levels_dir):
     """(runs, calibration run or None, calibrated threshold or None, monitor)."""
     is_baseline = _check_agent(checkpoint, workers)
     levels = [] if is_baseline or cfg.noise == "none" else list(cfg.level_list)
     noise = "none" if is_baseline else cfg.noise
     monitor = UncertaintyMonitor(cfg.monitor_percentile)
     cache = None
-    if out is not None and not isinstance(checkpoint, torch.nn.Module):
-        cache = LevelCache(Path(out) / "levels")
+    if levels_dir is None and out is not None:
+        levels_dir = Path(out) / "levels"
+    if levels_dir is not None and not isinstance(checkpoint, torch.nn.Module):
+        cache = LevelCache(levels_dir)
     calib, threshold = None, None
     if cfg.mode == "override" and cfg.threshold is None and not is_baseline:
         job = (checkpoint, replace(cfg, mode="greedy"), "none", 0.0, None)
@@ -121,14 +123,18 @@ def _run_levels(checkpoint, cfg: EvalConfig, out, workers: int, initializer):
 
 def evaluate_runs(checkpoint, config: EvalConfig, out: str | Path | None = None, *,
                   workers: int = 1, worker_initializer: Callable[[], None] | None = None,
+                  levels_dir: str | Path | None = None,
                   ) -> tuple[EvaluationResult, list[LevelRun]]:  # fmt: skip
-    """:func:`evaluate`, also returning each level's :class:`LevelRun` (per-frame arrays)."""
+    """:func:`evaluate`, also returning each level's :class:`LevelRun` (per-frame arrays).
+
+    ``levels_dir``: where finished levels are stored and reused (default ``out/levels``;
+    several runs of one agent may share one, e.g. for their clean level)."""
     t0 = time.perf_counter()
     threads = torch.get_num_threads()
     torch.set_num_threads(config.threads)
     try:
         runs, calib, threshold, monitor = _run_levels(checkpoint, config, out, workers,
-                                                      worker_initializer)  # fmt: skip
+                                                      worker_initializer, levels_dir)  # fmt: skip
     finally:
         torch.set_num_threads(threads)
     result = _result(checkpoint, config, runs, calib, threshold, monitor)
@@ -140,15 +146,16 @@ def evaluate_runs(checkpoint, config: EvalConfig, out: str | Path | None = None,
 
 def evaluate(checkpoint, config: EvalConfig, out: str | Path | None = None, *,
              workers: int = 1, worker_initializer: Callable[[], None] | None = None,
-             ) -> EvaluationResult:  # fmt: skip
+             levels_dir: str | Path | None = None) -> EvaluationResult:  # fmt: skip
     """Run the sweep; with ``out``, write ``metrics.json``, ``epochs.csv``/``.json`` and arrays.
 
     ``checkpoint``: a training checkpoint dir, an :class:`~activeslam.agents.Actor`
     (``workers=1`` only), or a baseline name (``random``, ``forward``, ``frontier``:
     evaluated clean only). ``worker_initializer`` runs first in each worker process.
+    ``levels_dir``: see :func:`evaluate_runs`.
     """
     return evaluate_runs(checkpoint, config, out, workers=workers,
-                         worker_initializer=worker_initializer)[0]  # fmt: skip
+                         worker_initializer=worker_initializer, levels_dir=levels_dir)[0]  # fmt: skip
 
 
 def _result(checkpoint, cfg: EvalConfig, runs, calib, threshold, monitor) -> EvaluationResult:
