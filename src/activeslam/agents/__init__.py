@@ -5,7 +5,13 @@ See :class:`A2CTrainer` and ``docs/agents.md``.
 
 from activeslam.agents.actor import Actor
 from activeslam.agents.checkpoint import load_checkpoint, save_checkpoint
-from activeslam.agents.config import A2CConfig, NetworkConfig, TrainConfig, preset
+from activeslam.agents.config import (
+    A2CConfig,
+    NetworkConfig,
+    TrainConfig,
+    preset,
+    training_config,
+)
 from activeslam.agents.policy import MODES, ActorPolicy, as_observation_tensor
 from activeslam.agents.trainer import (
     A2CTrainer,
@@ -30,6 +36,7 @@ __all__ = [
     "load_actor",
     "load_checkpoint",
     "preset",
+    "training_config",
     "save_checkpoint",
     "train",
     "as_observation_tensor",

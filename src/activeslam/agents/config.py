@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 from activeslam.errors import ConfigError
 from activeslam.policy.base import OVERRIDE_THRESHOLD
 
-__all__ = ["NetworkConfig", "A2CConfig", "TrainConfig", "preset"]
+__all__ = ["NetworkConfig", "A2CConfig", "TrainConfig", "preset", "training_config"]
 
 AGENTS = ("bayes", "det")
 
@@ -216,3 +217,15 @@ def preset(name: str, **overrides) -> TrainConfig:
     else:
         raise ConfigError(f"unknown preset {name!r}; valid: thesis, thesis-text")
     return replace(cfg, **overrides)
+
+
+def training_config(preset_name: str = "thesis", config_file: str | Path | None = None,
+                    **overrides) -> TrainConfig:  # fmt: skip
+    """The config of a training run: a preset, then the keys ``config_file`` states, then
+    ``overrides`` (those given as None are ignored), as ``activeslam train`` builds it."""
+    from activeslam.config import update_from_yaml
+
+    cfg = preset(preset_name)
+    if config_file is not None:  # the file's keys override the preset; unstated keys keep it
+        cfg = update_from_yaml(cfg, config_file)
+    return replace(cfg, **{k: v for k, v in overrides.items() if v is not None})

@@ -57,6 +57,7 @@ from activeslam.vdp import Gaussian
 
 __all__ = [
     "A2CTrainer",
+    "same_run",
     "train",
     "epoch_seed",
     "load_actor",
@@ -166,6 +167,13 @@ def _resume_relevant(config: dict[str, Any]) -> dict[str, Any]:
         else:
             out.pop(name, None)
     return out
+
+
+def same_run(saved_config: dict[str, Any], config: TrainConfig) -> bool:
+    """Whether a stored run's config (``meta.json``'s ``config``) trains the same network
+    as ``config``, up to the ``RESUME_FREE`` keys (budget, reporting, threads)."""
+    saved = to_dict(from_dict(TrainConfig, saved_config, where="config"))
+    return _resume_relevant(saved) == _resume_relevant(to_dict(config))
 
 
 def _unflatten_optimizer(opt: torch.optim.Optimizer, tensors: dict, meta: dict) -> None:
