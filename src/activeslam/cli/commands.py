@@ -12,7 +12,7 @@ from activeslam.allocator import tune_allocator
 from activeslam.errors import ConfigError
 from activeslam.rundir import RunLock, output_file
 
-__all__ = ["demo", "evaluate", "explore", "report", "train", "world_render"]
+__all__ = ["demo", "evaluate", "explore", "report", "sweep", "train", "world_render"]
 
 
 def notice(text: str) -> None:
@@ -45,15 +45,11 @@ def explore(args: argparse.Namespace) -> int:
 def train(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from activeslam.agents import preset
     from activeslam.agents import train as run_train
-    from activeslam.config import update_from_yaml
+    from activeslam.agents import training_config
 
-    cfg = preset(args.preset)
-    if args.config:  # the file's keys override the preset; unstated keys keep the preset's
-        cfg = update_from_yaml(cfg, args.config)
-    overrides = {"agent": args.agent, "world": args.world, "steps": args.steps, "seed": args.seed}
-    cfg = replace(cfg, **{k: v for k, v in overrides.items() if v is not None})
+    cfg = training_config(args.preset, args.config, agent=args.agent, world=args.world,
+                          steps=args.steps, seed=args.seed)  # fmt: skip
     if args.no_progress:
         cfg = replace(cfg, progress=False)
     with RunLock(args.out, "train") as out:
@@ -140,4 +136,19 @@ def demo(args: argparse.Namespace) -> int:
     with RunLock(args.out, "demo") as out:
         page = run_demo(out, quick=args.quick)
     print(f"report: {page}")
+    return 0
+
+
+def sweep(args: argparse.Namespace) -> int:
+    from activeslam.apps.sweep import run_sweep
+    from activeslam.apps.sweep.ray_runner import SweepError
+
+    try:
+        outcome = run_sweep(args.spec, args.out, cpus=args.cpus, address=args.address,
+                            verbose=0 if args.quiet else 1, trial_initializer=tune_allocator)  # fmt: skip
+    except SweepError as exc:  # a trial failed: not the user's input, exit 1
+        print(f"activeslam: sweep failed: {exc}", file=sys.stderr)
+        return 1
+    print(f"{outcome.networks} networks ({outcome.trials_run} run now); tables in "
+          f"{outcome.out}: networks.csv, summary.csv, differences.csv, summary.md")  # fmt: skip
     return 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from pathlib import Path
 
 from activeslam.cli import commands
 from activeslam.policy.base import OVERRIDE_THRESHOLD
@@ -79,6 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_world_and_explore(sub, DEFAULT_WORLD, WORLD_HELP)
     _add_train_and_evaluate(sub, WORLD_HELP)
     _add_report_and_demo(sub)
+    _add_sweep(sub)
     return parser
 
 
@@ -177,3 +179,33 @@ def _add_report_and_demo(sub) -> None:
     demo.add_argument("--out", default="runs/demo", help="output directory (default runs/demo)")
     demo.add_argument("--quick", action="store_true", help="an even smaller run (smoke test)")
     demo.set_defaults(func=commands.demo)
+
+
+def _add_sweep(sub) -> None:
+    specs = sorted(p.stem for p in (Path(__file__).parents[1] / "apps/sweep/specs").glob("*.yaml"))
+    sw = sub.add_parser(
+        "sweep", help="train and evaluate methods x seeds x protocols x levels on Ray Tune",
+        description="Run (or resume) a sweep spec: train every missing network (one Ray Tune "
+        "trial per network, 1 CPU each), evaluate each through the spec's protocols, worlds "
+        "and levels, and write the tables across networks (networks.csv, summary.csv, "
+        "differences.csv, summary.md) into --out. Killed and rerun, it skips what finished.",
+    )  # fmt: skip
+    sw.add_argument(
+        "spec",
+        metavar="SPEC",
+        help=f"a sweep spec YAML file, or a built-in one: {', '.join(specs)}",
+    )
+    sw.add_argument("--out", required=True, help="sweep directory (results land here)")
+    sw.add_argument(
+        "--cpus",
+        type=positive_int,
+        default=None,
+        help="CPUs for local Ray (default: all of this machine's)",
+    )
+    sw.add_argument(
+        "--address",
+        default=None,
+        help="an existing Ray cluster's address (default: a local Ray on this machine)",
+    )
+    sw.add_argument("--quiet", action="store_true", help="no Tune progress table")
+    sw.set_defaults(func=commands.sweep)

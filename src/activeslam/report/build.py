@@ -3,11 +3,15 @@
 Writes into OUT: ``report.html`` (self-contained: figures embedded as base64 PNG),
 ``report.md`` (figures linked as PNG files next to it), ``tables/<noise>.md`` and
 ``tables/<noise>.csv``, ``figures/*.png|svg`` and ``metrics.json`` (what went in).
+A sweep directory among the inputs (``activeslam sweep``) puts its headline tables, with
+the network as the unit of every interval, first
+(:mod:`activeslam.report.across_networks`).
 """
 
 from __future__ import annotations
 
 import base64
+import dataclasses
 import html
 import json
 import time
@@ -15,6 +19,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from activeslam.report import figures as F
+from activeslam.report.across_networks import (
+    headline_html,
+    headline_markdown,
+    read_sweep_tables,
+    sweep_dirs,
+)
 from activeslam.report.collect import EvalRun, TrainRun, collect
 from activeslam.report.tables import Table, baseline_rows, thesis_table
 from activeslam.report.thesis_reference import comparison_table
@@ -46,6 +56,8 @@ class _Page:
     baselines: list[tuple[str, str]]
     """(agent, clean return and collisions) when the runs are baselines only."""
     figures: Figures
+    sweeps: list[tuple[str, list[dict], list[dict]]] = dataclasses.field(default_factory=list)
+    """(directory, summary rows, difference rows) of each sweep: the headline tables."""
 
 
 def build_report(
@@ -64,6 +76,7 @@ def build_report(
         tables=tables + versus,
         baselines=[(r.agent, _base_line(r)) for r in evals] if baselines_only else [],
         figures=figs,
+        sweeps=[(str(d), *read_sweep_tables(d)) for d in sweep_dirs(dirs)],
     )
     (out / "report.md").write_text(_markdown(page, out))
     (out / "report.html").write_text(_html(page))
@@ -136,6 +149,9 @@ def _markdown(page: _Page, out: Path) -> str:
     """``report.md``: figures linked relative to ``out``."""
     md = [f"# {page.title}", "", f"Generated {time.strftime('%Y-%m-%d %H:%M:%S')}.", ""]
     md += [f"> {n}" for n in page.notes] + [""]
+    for directory, summary, differences in page.sweeps:
+        title = f"Across networks: sweep {directory}"
+        md += [headline_markdown(summary, differences, title, depth=2), ""]
     md += ["## Runs", ""] + [f"- {x}" for x in page.runs] + [""]
     for t in page.tables:
         md += [f"## {t.title}", "", t.markdown(), ""]
@@ -152,6 +168,9 @@ def _html(page: _Page) -> str:
     esc = html.escape
     parts = [f"<h1>{esc(page.title)}</h1>"]
     parts += [f"<p class='note'>{esc(n)}</p>" for n in page.notes]
+    for directory, summary, differences in page.sweeps:
+        parts.append(f"<h2>Across networks: sweep {esc(directory)}</h2>")
+        parts.append(headline_html(summary, differences))
     parts.append("<h2>Runs</h2><ul>" + "".join(f"<li>{esc(x)}</li>" for x in page.runs) + "</ul>")
     for t in page.tables:
         parts.append(f"<h2>{esc(t.title)}</h2>{t.html()}")
