@@ -106,16 +106,33 @@ def test_signal_aurocs(tiny_checkpoints):
     cfg = EvalConfig(noise="gaussian", levels=(0.5,), **TINY)
     bay, runs = evaluate_runs(tiny_checkpoints["bayes"], cfg)
     for s in bay.levels:
-        assert set(s.signal_auroc) == {"variance", "entropy", "trace"}
+        assert set(s.signal_auroc) == {"variance", "entropy", "trace", "logit_variance",
+                                       "logit_trace"}  # fmt: skip
         # the variance signal is the monitor's
         assert s.signal_auroc["variance"] == pytest.approx(s.monitor.auroc)
     _, held = split_clean(runs[0], runs[0].frame_signals["trace"])
     assert bay.levels[1].signal_auroc["trace"] == pytest.approx(
         auroc(held, runs[1].frame_signals["trace"])
     )
-    assert bay.levels[0].signal_auroc == {"variance": 0.5, "entropy": 0.5, "trace": 0.5}
+    assert set(bay.levels[0].signal_auroc.values()) == {0.5}
     det, runs = evaluate_runs(tiny_checkpoints["det"], cfg)
     assert all(set(s.signal_auroc) == {"entropy"} for s in det.levels)
     h = runs[1].frame_signals["entropy"]
     assert h.shape == runs[1].frame_variance.shape
     assert np.all((h >= 0) & (h <= np.log(3) + 1e-6))
+
+
+def test_every_acting_mode_evaluates_and_the_variance_modes_are_seeded(tiny_checkpoints):
+    ck = tiny_checkpoints["bayes"]
+
+    def returns(**kw):
+        cfg = EvalConfig(noise="none", **{**TINY, **kw})
+        return [r.return_ for r in evaluate_runs(ck, cfg)[1][0].records]
+
+    greedy = returns(mode="greedy")
+    assert returns(mode="risk-averse", risk=0.0) == greedy  # k = 0: argmax mu
+    thompson = returns(mode="thompson")
+    assert returns(mode="thompson") == thompson  # one seeded stream per robot-epoch
+    assert len(returns(mode="risk-averse", risk=2.0)) == len(greedy)
+    with pytest.raises(ConfigError, match="risk"):
+        EvalConfig(mode="risk-averse", risk=-1.0)

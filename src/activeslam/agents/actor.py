@@ -83,6 +83,12 @@ class Actor(nn.Module):
         """(B, 1, 32, 32) depth in metres -> Gaussian(mean (B, A), cov (B, A, A) or None)."""
         return self.net(obs)
 
+    def logits_and_probs(self, obs: Tensor) -> tuple[Gaussian, Gaussian]:
+        """(the Gaussian of the logits before the softmax, :meth:`forward`'s prediction):
+        one pass, split before the last layer (the VDP softmax)."""
+        logits = self.net[:-1](obs)
+        return logits, self.net[-1](logits)
+
     def variance_parameters(self) -> list[nn.Parameter]:
         """The weight posteriors' ``rho`` (and ``bias_rho``): the parameters that shape
         Sigma only (the mean path never reads them); empty for the deterministic actor."""

@@ -9,9 +9,21 @@ Modes (thesis code):
   override, ``tau`` = :data:`~activeslam.policy.OVERRIDE_THRESHOLD` by default). Its
   fallback is the lowest-variance action; without a covariance it is greedy.
 
+Beyond the thesis, two ways for the variance to shape the action:
+
+- ``thompson``: draw logits z ~ N(m, S) from the propagated Gaussian of the logits
+  (before the softmax) and take ``argmax z`` (Thompson sampling, Thompson 1933; Russo et
+  al. 2018), one seeded stream per robot (:meth:`ActorPolicy.reset`);
+- ``risk-averse``: ``argmax_a mu_a - k sqrt(Sigma[a, a])``, a lower confidence bound on
+  each action's probability (``k`` = ``risk``).
+
+Without a covariance (the deterministic actor) both are greedy.
+
 Per-frame signals (:attr:`ActionChoice.signals`): ``variance`` Sigma[a_hat, a_hat] at
 ``a_hat = argmax mu`` (the thesis's "Variance"; 0 for the deterministic actor),
-``trace`` tr Sigma (Bayesian only) and ``entropy`` H(mu) = -sum_a mu_a log mu_a.
+``trace`` tr Sigma (Bayesian only), ``entropy`` H(mu) = -sum_a mu_a log mu_a, and
+from the logits' Gaussian (Bayesian, :meth:`ActorPolicy.act` only) ``logit_variance``
+S[a_hat, a_hat] and ``logit_trace`` tr S.
 """
 
 from __future__ import annotations
@@ -28,8 +40,11 @@ from activeslam.vdp import Gaussian, mean_only
 
 __all__ = ["MODES", "SIGNALS", "ActorPolicy", "as_observation_tensor"]
 
-MODES = ("sample", "greedy", "override")
-SIGNALS = ("variance", "trace", "entropy")
+MODES = ("sample", "greedy", "override", "thompson", "risk-averse")
+SIGNALS = ("variance", "trace", "entropy", "logit_variance", "logit_trace")
+THOMPSON_SALT = 0x7A0B
+"""Separates a robot's Thompson-sampling stream from its other seeded streams."""
+_JITTER = 1e-9
 
 
 def as_observation_tensor(obs) -> torch.Tensor:
@@ -46,8 +61,9 @@ class ActorPolicy:
 
     Args:
         actor: the network.
-        mode: ``sample``, ``greedy`` or ``override``.
+        mode: one of :data:`MODES`.
         threshold: the override threshold tau.
+        risk: ``risk-averse`` mode's k (standard deviations below the mean).
         generator: torch generator of ``sample`` mode's draws.
         variance: compute Sigma (False: the mean path only, same ``mu``).
         signals: which of :data:`SIGNALS` to compute per frame.
@@ -59,6 +75,7 @@ class ActorPolicy:
         mode: str = "greedy",
         *,
         threshold: float = OVERRIDE_THRESHOLD,
+        risk: float = 1.0,
         generator: torch.Generator | None = None,
         variance: bool = True,
         signals: Sequence[str] = SIGNALS,
@@ -71,45 +88,84 @@ class ActorPolicy:
         self.actor = actor
         self.mode = mode
         self.threshold = float(threshold)
+        self.risk = float(risk)
         self.generator = generator
+        self._rngs: list[np.random.Generator] = []
         self.variance = variance
         self.signals = tuple(signals)
         self.name = actor.kind
 
     def reset(self, seeds: Sequence[int]) -> None:
-        pass
+        """One Thompson-sampling stream per robot, seeded by its reset seed."""
+        self._rngs = [np.random.default_rng([int(s), THOMPSON_SALT]) for s in seeds]
 
     def act(self, obs, context: PolicyContext | None = None) -> ActionChoice:
-        """Forward pass without gradients, then :meth:`choose`."""
+        """Forward pass without gradients (split at the softmax), then :meth:`choose`."""
         with torch.no_grad(), mean_only(not self.variance):
-            pred = self.actor(as_observation_tensor(obs))
-        return self.choose(pred)
+            logits, pred = self.actor.logits_and_probs(as_observation_tensor(obs))
+        return self.choose(pred, logits)
 
-    def choose(self, pred: Gaussian) -> ActionChoice:
-        """Pick actions from a forward pass ``pred``."""
+    def choose(self, pred: Gaussian, logits: Gaussian | None = None) -> ActionChoice:
+        """Pick actions from a forward pass ``pred`` (and its ``logits``, which the
+        ``thompson`` mode and the logit signals need)."""
         probs = pred.mean.detach()
-        if self.mode == "sample":
-            p = probs.clamp_min(0.0)
-            actions = torch.multinomial(p / p.sum(-1, keepdim=True), 1, generator=self.generator)
-            actions = actions.squeeze(-1)
-        else:
-            actions = probs.argmax(-1)
         var_all = Actor.action_variances(pred)
         var_all = None if var_all is None else var_all.detach()
-        overridden = None
-        if self.mode == "override" and var_all is not None:
-            chosen_var = var_all.gather(-1, actions[:, None]).squeeze(-1)
-            low_var, low_idx = var_all.min(-1)
-            over = (chosen_var > self.threshold) & (low_var < self.threshold)
-            actions = torch.where(over, low_idx, actions)
-            overridden = over.numpy()
+        actions, overridden = self._actions(probs, var_all, logits)
         return ActionChoice(
             actions=actions.numpy(),
             probs=probs.numpy(),
             variances=None if var_all is None else var_all.numpy(),
             overridden=overridden,
-            signals=self._signals(probs, var_all),
+            signals={**self._signals(probs, var_all), **self._logit_signals(probs, logits)},
         )
+
+    def _actions(self, probs, var_all, logits) -> tuple[torch.Tensor, np.ndarray | None]:
+        greedy = probs.argmax(-1)
+        if self.mode == "sample":
+            p = probs.clamp_min(0.0)
+            draw = torch.multinomial(p / p.sum(-1, keepdim=True), 1, generator=self.generator)
+            return draw.squeeze(-1), None
+        if var_all is None:
+            return greedy, None
+        if self.mode == "override":
+            chosen_var = var_all.gather(-1, greedy[:, None]).squeeze(-1)
+            low_var, low_idx = var_all.min(-1)
+            over = (chosen_var > self.threshold) & (low_var < self.threshold)
+            return torch.where(over, low_idx, greedy), over.numpy()
+        if self.mode == "risk-averse":
+            return (probs - self.risk * var_all.clamp_min(0.0).sqrt()).argmax(-1), None
+        if self.mode == "thompson" and logits is not None and logits.cov is not None:
+            return self._thompson(logits), None
+        return greedy, None
+
+    def _thompson(self, logits: Gaussian) -> torch.Tensor:
+        """argmax of z = m + L eps, L L^T = S (+ jitter), eps from each robot's stream."""
+        m, cov = logits.mean.double(), logits.cov.double()
+        eye = torch.eye(m.shape[-1], dtype=m.dtype)
+        chol, info = torch.linalg.cholesky_ex(cov + _JITTER * eye)
+        diag = torch.diag_embed(cov.diagonal(dim1=-2, dim2=-1).clamp_min(0.0).sqrt())
+        chol = torch.where((info == 0)[:, None, None], chol, diag)  # not PD: independent draws
+        if len(self._rngs) != m.shape[0]:
+            raise ConfigError("thompson mode: call reset(seeds) with one seed per robot first")
+        eps = torch.from_numpy(np.stack([g.standard_normal(m.shape[-1]) for g in self._rngs]))
+        return (m + (chol @ eps[..., None]).squeeze(-1)).argmax(-1)
+
+    def _logit_signals(self, probs, logits: Gaussian | None) -> dict[str, np.ndarray]:
+        if logits is None or not self.actor.bayesian:
+            return {}
+        var = Actor.action_variances(logits)
+        if var is None:
+            return {}
+        var = var.detach().double()
+        out = {}
+        if "logit_variance" in self.signals:
+            out["logit_variance"] = (
+                var.gather(-1, probs.argmax(-1, keepdim=True)).squeeze(-1).numpy()
+            )
+        if "logit_trace" in self.signals:
+            out["logit_trace"] = var.sum(-1).numpy()
+        return out
 
     def _signals(self, probs: torch.Tensor, var_all: torch.Tensor | None) -> dict[str, np.ndarray]:
         out = {}

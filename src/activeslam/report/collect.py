@@ -36,10 +36,11 @@ class EvalRun:
 
     @property
     def agent(self) -> str:
-        """``bayes``, ``det`` or a baseline name; ``bayes+override`` in override mode."""
+        """``bayes``, ``det`` or a baseline name; ``bayes+MODE`` (e.g. ``bayes+override``)
+        when acting in another mode than greedy."""
         a = self.result.agent
-        if self.result.mode == "override" and a in ("bayes", "det"):
-            return f"{a}+override"
+        if self.result.mode != "greedy" and a in ("bayes", "det"):
+            return f"{a}+{self.result.mode}"
         return a
 
     @property

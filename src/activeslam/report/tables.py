@@ -29,12 +29,7 @@ from activeslam.robustness.statistics import mean_ci
 __all__ = ["Table", "thesis_table", "THESIS_ROWS"]
 
 THESIS_ROWS = ("Variance", "SNR", "(Bay)Max", "(Bay)Avg", "(DET)Max", "(DET)Avg")
-_SHORT = {
-    "bayes": "Bay",
-    "det": "DET",
-    "bayes+override": "Bay+override",
-    "det+override": "DET+override",
-}
+_SHORT = {"bayes": "Bay", "det": "DET"}
 _NOISE_TITLE = {
     "gaussian": "Gaussian noise (thesis Table 4.1)",
     "fgsm": "FGSM attacks (thesis Table 4.2)",
@@ -142,7 +137,12 @@ def _labels(runs: list[EvalRun]) -> list[str]:
     return clean + rest
 
 
-_SIGNALS = {"entropy": "H(mu)", "trace": "tr Sigma"}
+_SIGNALS = {
+    "entropy": "H(mu)",
+    "trace": "tr Sigma",
+    "logit_variance": "S[a,a] logit",
+    "logit_trace": "tr S logit",
+}
 """Warning signals beyond Sigma[a_hat, a_hat] with a row of their AUROC (when recorded)."""
 
 
@@ -209,11 +209,12 @@ def thesis_table(runs: list[EvalRun], noise: str) -> Table:
         rs = by_agent.get(agent, [])
         for name in [n for n in _SIGNALS if any(_has_signal(r, n) for r in rs)]:
             rows.append((f"({_SHORT[agent]})AUROC {_SIGNALS[name]}", row(rs, _signal(name)), 3))
-    for agent in ("bayes+override", "det+override"):
-        if rs := by_agent.get(agent, []):
-            short = _SHORT[agent]
-            rows.append((f"({short})Avg", row(rs, _ret_avg), 1))
-            rows.append((f"({short})Collisions", row(rs, _collisions), 2))
+    for agent in sorted(a for a in by_agent if "+" in a):  # other acting modes
+        base, _, mode = agent.partition("+")
+        rs, short = by_agent[agent], f"{_SHORT.get(base, base)}+{mode}"
+        rows.append((f"({short})Avg", row(rs, _ret_avg), 1))
+        rows.append((f"({short})Collisions", row(rs, _collisions), 2))
+        if mode == "override":
             rows.append((f"({short})OverrideRate", row(rs, lambda s: s.override_rate), 3))
     return Table(noise, _NOISE_TITLE.get(noise, noise), labels, rows)
 

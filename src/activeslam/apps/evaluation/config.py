@@ -11,7 +11,10 @@ from activeslam.policy import OVERRIDE_THRESHOLD
 from activeslam.robustness.perturbations import DEFAULT_LEVELS, NOISES
 from activeslam.seeding import derive_seed, label_key
 
-__all__ = ["EvalConfig", "eval_seed", "level_label"]
+__all__ = ["EVAL_MODES", "EvalConfig", "eval_seed", "level_label"]
+
+EVAL_MODES = ("greedy", "override", "thompson", "risk-averse", "sample")
+"""Acting modes of an evaluation (:data:`activeslam.agents.policy.MODES`)."""
 
 
 @dataclass(frozen=True)
@@ -31,7 +34,11 @@ class EvalConfig:
     seed: int = 0
     """Seed of env resets, noise and baselines' randomness."""
     mode: str = "greedy"
-    """``greedy`` (argmax mu, the default) or ``override`` (thesis's uncertainty-aware override)."""
+    """``greedy`` (argmax mu, the default), ``override`` (the thesis's uncertainty-aware
+    override), ``thompson`` (argmax of logits drawn from their Gaussian), ``risk-averse``
+    (argmax mu - k sigma) or ``sample`` (draw from mu); see :mod:`activeslam.agents.policy`."""
+    risk: float = 1.0
+    """``risk-averse`` mode's k."""
     threshold: float | None = OVERRIDE_THRESHOLD
     """Override threshold tau (thesis code 0.3); None: the monitor's clean-calibrated threshold."""
     clip_min: float | None = None
@@ -64,8 +71,10 @@ class EvalConfig:
     def __post_init__(self) -> None:
         if self.noise not in NOISES:
             raise ConfigError(f"noise {self.noise!r}: expected one of {list(NOISES)}")
-        if self.mode not in ("greedy", "override"):
-            raise ConfigError(f"mode {self.mode!r}: expected greedy or override")
+        if self.mode not in EVAL_MODES:
+            raise ConfigError(f"mode {self.mode!r}: expected one of {list(EVAL_MODES)}")
+        if not (math.isfinite(self.risk) and self.risk >= 0):
+            raise ConfigError(f"risk {self.risk!r}: expected a finite number >= 0")
         if self.epochs < 1 or self.epoch_steps < 1 or self.robots < 1:
             raise ConfigError("epochs, epoch_steps and robots must be >= 1")
         if self.protocol not in PROTOCOLS:

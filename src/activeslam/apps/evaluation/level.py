@@ -91,7 +91,8 @@ def _level_policy(checkpoint, cfg: EvalConfig, noise: str, level: float, thresho
     if noise == "stealth":
         options["penalty"] = cfg.stealth_penalty
     pert = make_perturbation(noise, level, clip_min=cfg.clip_min, **options)
-    policy = ActorPolicy(actor, cfg.mode, threshold=OVERRIDE_THRESHOLD if tau is None else tau)
+    policy = ActorPolicy(actor, cfg.mode, threshold=OVERRIDE_THRESHOLD if tau is None else tau,
+                         risk=cfg.risk)  # fmt: skip
     return actor.kind, cfg.mode, tau, PerturbedPolicy(policy, pert)
 
 

@@ -49,6 +49,8 @@ _LISTING_FIELDS = ("levels", "include_clean")
 _PERTURBATION_FIELDS = ("noise", "clip_min", "pgd_steps", "pgd_step_size", "stealth_penalty")
 """Config fields that only shape the perturbation: a clean level does not depend on them,
 so a Gaussian and an FGSM sweep of one agent share their clean level."""
+_MODE_FIELDS = {"risk": "risk-averse"}
+"""Config fields read by one acting mode only: in the key of that mode's levels alone."""
 
 
 def _checkpoint_digest(checkpoint) -> str | None:
@@ -68,6 +70,7 @@ def _checkpoint_digest(checkpoint) -> str | None:
 def level_key(checkpoint, cfg, noise: str, level: float, threshold: float | None) -> dict:
     """Everything a level's numbers depend on (JSON-able)."""
     skip = _LISTING_FIELDS + (_PERTURBATION_FIELDS if noise == "none" else ())
+    skip += tuple(f for f, mode in _MODE_FIELDS.items() if cfg.mode != mode)
     config = {k: v for k, v in asdict(cfg).items() if k not in skip}
     digest = _checkpoint_digest(checkpoint)
     return {

@@ -117,6 +117,8 @@ def plan_runs(spec: SweepSpec, network: Network) -> list[EvalRun]:
     for protocol, world, mode, seed in product(e.protocols, worlds, modes, e.seeds):
         group = f"{protocol}_{_world_tag(world)}_{mode}_s{seed}"
         extra = {"threshold": None} if mode == "override" else {}
+        if mode == "risk-averse":
+            extra["risk"] = e.risk
         for noise in noises:
             levels = None if noise == "none" else e.levels_of(noise)
             cfg = EvalConfig(noise=noise, levels=levels, epochs=e.epochs,

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from activeslam.agents.config import AGENTS
+from activeslam.apps.evaluation.config import EVAL_MODES
 from activeslam.apps.evaluation.protocol import PROTOCOLS
 from activeslam.config import from_dict, read_yaml
 from activeslam.errors import ConfigError
@@ -61,7 +62,10 @@ class EvalSpec:
     """Noise kind -> its levels (a list of sigma / eps) or ``thesis`` (the thesis's list).
     The clean level is always run too."""
     modes: tuple[str, ...] = ("greedy",)
-    """``greedy`` and/or ``override`` (Bayes networks only; threshold calibrated on clean)."""
+    """Acting modes (:data:`~activeslam.apps.evaluation.config.EVAL_MODES`); ``override``
+    runs on Bayes networks only, with the threshold calibrated on the clean level."""
+    risk: float = 1.0
+    """``risk-averse`` mode's k."""
     seeds: tuple[int, ...] = (0,)
     """Evaluation seeds (each a full set of epochs)."""
     epochs: int = 16
@@ -75,7 +79,7 @@ class EvalSpec:
 
     def __post_init__(self) -> None:
         _subset("evaluate.protocols", self.protocols, PROTOCOLS)
-        _subset("evaluate.modes", self.modes, ("greedy", "override"))
+        _subset("evaluate.modes", self.modes, EVAL_MODES)
         _subset("evaluate.baselines", self.baselines, tuple(BASELINES))
         for name in ("epochs", "epoch_steps", "robots"):
             if getattr(self, name) < 1:
