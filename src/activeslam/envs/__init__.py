@@ -11,7 +11,9 @@ nothing heavy: the env classes load on first use (PEP 562 ``__getattr__``).
 - ``wrappers``: :class:`PerturbObservation` / :class:`VectorPerturbObservation` with
   the observation perturbations :class:`GaussianNoiseObservation`,
   :class:`PixelDropoutObservation`, :class:`SaltAndPepperObservation` and
-  :class:`BlurObservation`, recording the perturbation for SNR.
+  :class:`BlurObservation`, recording the perturbation for SNR;
+- :class:`SB3VecEnv`, :func:`make_sb3_vec_env`: the vector env as a Stable-Baselines3
+  ``VecEnv`` (same-step autoreset; needs ``stable-baselines3``, so not in ``__all__``).
 
 See ``docs/envs.md``.
 """
@@ -42,12 +44,17 @@ _LAZY = {
     "apply_salt_and_pepper": "activeslam.envs.wrappers",
     "snr_db": "activeslam.envs.wrappers",
 }
+# optional dependency (stable-baselines3): importable by name, left out of ``import *``
+_OPTIONAL = {
+    "SB3VecEnv": "activeslam.envs.sb3",
+    "make_sb3_vec_env": "activeslam.envs.sb3",
+}
 
 __all__ = ["ENV_ID", "register_envs", *_LAZY]
 
 
 def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
+    module = _LAZY.get(name) or _OPTIONAL.get(name)
     if module is None:
         raise AttributeError(f"module 'activeslam.envs' has no attribute {name!r}")
     value = getattr(importlib.import_module(module), name)
@@ -56,4 +63,4 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted(__all__)
+    return sorted([*__all__, *_OPTIONAL])

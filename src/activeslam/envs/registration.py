@@ -5,6 +5,10 @@ Gymnasium 1.x has no plugin entry points, so registration happens on import:
 registers it when Gymnasium is already imported, which is what
 ``gymnasium.make("activeslam:ActiveSLAM-v0")`` does (see ``activeslam/__init__.py``,
 where the id and its string entry points are defined once).
+
+The spec's ``vector_entry_point`` is what ``gymnasium.make_vec`` (Gymnasium >= 1.0) uses
+when no ``vectorization_mode`` is given: ``make_vec("ActiveSLAM-v0", num_envs=16,
+**kwargs)`` is ``ActiveSLAMVectorEnv(num_envs=16, **kwargs)`` (tests/envs/test_make_vec.py).
 """
 
 from __future__ import annotations
