@@ -214,11 +214,13 @@ def _fmt(v):
     return "" if v is None else v
 
 
-def write_tables(out: Path, plan, pairs, seed: int = 0) -> dict[str, list[dict]]:
-    """Write ``networks.csv``, ``summary.csv`` and ``differences.csv`` under ``out``."""
+def write_tables(out: Path, plan, pairs, seed: int = 0,
+                 dest: Path | None = None) -> dict[str, list[dict]]:  # fmt: skip
+    """Write ``networks.csv``, ``summary.csv`` and ``differences.csv`` of the finished runs
+    under ``out`` into ``dest`` (default ``out``)."""
     rows = network_rows(out, plan)
     tables = {"networks": rows, "summary": summary_rows(rows, seed),
               "differences": difference_rows(rows, pairs, seed)}  # fmt: skip
     for name, table in tables.items():
-        _write_csv(out / f"{name}.csv", table)
+        _write_csv(Path(dest or out) / f"{name}.csv", table)
     return tables
