@@ -98,6 +98,14 @@ def test_code_objective_matches_formula():
     thesis = actor_loss(actor, pred, a, adv, mask, objective="thesis", kl_weight=1e-3)
     expect_t = (adv * nll)[m].mean() + 1e-3 * actor.kl()
     assert float(thesis.loss) == pytest.approx(float(expect_t), rel=1e-5)
+    # the KL inside the advantage weighting, and an NLL weight of 0.3
+    inside = actor_loss(actor, pred, a, adv, mask, objective="thesis-inside", kl_weight=1e-3,
+                        nll_weight=0.3)  # fmt: skip
+    expect_i = (adv * (0.3 * nll + 1e-3 * actor.kl()))[m].mean()
+    assert float(inside.loss) == pytest.approx(float(expect_i), rel=1e-5)
+    code3 = actor_loss(actor, pred, a, adv, mask, objective="code", kl_weight=1e-3, nll_weight=0.3)
+    expect_c3 = 0.5 * (0.3 * nll[m].mean() + 1e-3 * actor.kl()) + (adv * ce)[m].mean()
+    assert float(code3.loss) == pytest.approx(float(expect_c3), rel=1e-5)
 
 
 def _grads(loss, params):

@@ -17,6 +17,8 @@ from activeslam.policy.base import OVERRIDE_THRESHOLD
 __all__ = ["NetworkConfig", "A2CConfig", "TrainConfig", "preset", "training_config"]
 
 AGENTS = ("bayes", "det")
+OBJECTIVES = ("code", "thesis", "thesis-inside", "split")
+"""Bayes actor objectives (:mod:`activeslam.agents.objectives`)."""
 
 
 def _at_least(section: str, obj, names: tuple[str, ...], low: int) -> None:
@@ -91,10 +93,13 @@ class A2CConfig:
     """Discount factor."""
     objective: str = "code"
     """Bayes actor objective: ``code`` (0.5 (NLL + kl_weight KL) + mean(A CE)),
-    ``thesis`` (eq 3.3: -mean(A log N(onehot(a); mu, Sigma)) + kl_weight KL) or ``split``
+    ``thesis`` (eq 3.3: -mean(A log N(onehot(a); mu, Sigma)) + kl_weight KL),
+    ``thesis-inside`` (eq 3.3 with the KL inside the advantage weighting) or ``split``
     (``code`` with the NLL training the weight variances only; see agents/objectives.py)."""
     kl_weight: float = 1e-3
     """Weight of the KL term (thesis code)."""
+    nll_weight: float = 1.0
+    """Weight of the Gaussian NLL term in every Bayes objective (thesis: 1)."""
     nll_eps: float = 1e-3
     """Jitter eps I added to Sigma in the Gaussian NLL."""
     entropy_coef: float = 0.01
@@ -143,8 +148,8 @@ class A2CConfig:
     (docs/agents.md, "Training speed")."""
 
     def __post_init__(self) -> None:
-        if self.objective not in ("code", "thesis", "split"):
-            raise ConfigError(f"a2c.objective: {self.objective!r} is not code, thesis or split")
+        if self.objective not in OBJECTIVES:
+            raise ConfigError(f"a2c.objective: {self.objective!r} is not one of {list(OBJECTIVES)}")
         if self.optimizer not in ("thesis", "adam"):
             raise ConfigError(f"a2c.optimizer: {self.optimizer!r} is not thesis or adam")
         _at_least("a2c.", self, ("n_envs", "n_steps", "variance_every"), 1)

@@ -7,7 +7,11 @@ probabilities, ``a_t`` the taken action, ``A_t`` the advantage (no gradient) and
 - ``code`` (thesis public code, default): ``0.5 (NLL(onehot(a); mu, Sigma) + w KL)
   + mean_t(A_t CE(a_t, mu_t))``, ``NLL`` averaged over the batch;
 - ``thesis`` (thesis text, eq 3.3): ``-mean_t(A_t log N(onehot(a_t); mu_t, Sigma_t))
-  + w KL``: the advantage-weighted ELBO;
+  + w KL``: the advantage-weighted likelihood, the KL outside the weighting (a reading:
+  eq 3.3 weights the ELBO by the advantage and does not say where the KL goes);
+- ``thesis-inside``: eq 3.3 read with the KL inside the weighting,
+  ``mean_t(A_t (NLL_t + w KL))``: the whole ELBO weighted by the advantage, so the KL's
+  pull follows the sign and size of the mean advantage;
 - ``split`` (beyond the thesis): the ``code`` objective with the NLL's gradient kept to
   the weight *variances* (``rho``): the weight means learn from the policy gradient and
   the KL alone, the variances from ``0.5 (NLL + w KL)``. Why: on-policy, with
@@ -17,7 +21,8 @@ probabilities, ``a_t`` the taken action, ``A_t`` the advantage (no gradient) and
   only and clips the two parameter groups separately.
 - deterministic actor: ``mean_t(A_t CE(a_t, mu_t))``.
 
-All subtract ``entropy_coef * H(mu)`` (an entropy bonus, beyond the thesis).
+The NLL is weighted by ``nll_weight`` (1 in the thesis) in every Bayes objective. All
+subtract ``entropy_coef * H(mu)`` (an entropy bonus, beyond the thesis).
 Masked (autoreset) steps are excluded from every mean.
 """
 
@@ -62,6 +67,7 @@ def actor_loss(
     kl_weight: float = 1e-3,
     entropy_coef: float = 0.0,
     nll_eps: float = 1e-3,
+    nll_weight: float = 1.0,
 ) -> ActorLoss:
     """The actor loss for one batch (see module docstring)."""
     log_p = actor.log_probs(pred)
@@ -79,15 +85,18 @@ def actor_loss(
         nll_mean = _masked_mean(nll, mask)
         kl = actor.kl()
         if objective == "code":
-            loss = 0.5 * (nll_mean + kl_weight * kl) + policy
+            loss = 0.5 * (nll_weight * nll_mean + kl_weight * kl) + policy
         elif objective == "thesis":
-            policy = _masked_mean(adv * nll, mask)  # -A log N = A * NLL
+            policy = _masked_mean(adv * nll_weight * nll, mask)  # -A log N = A * NLL
             loss = policy + kl_weight * kl
+        elif objective == "thesis-inside":
+            policy = _masked_mean(adv * (nll_weight * nll + kl_weight * kl), mask)
+            loss = policy
         elif objective == "split":
             loss = 0.5 * kl_weight * kl + policy
-            variance_loss = 0.5 * nll_mean
+            variance_loss = 0.5 * nll_weight * nll_mean
         else:
-            raise ValueError(f"objective must be code, thesis or split, got {objective!r}")
+            raise ValueError(f"unknown objective {objective!r}")
         nll_value = float(nll_mean.detach())
         kl_value = float(kl.detach())
     loss = loss - entropy_coef * ent

@@ -513,7 +513,7 @@ class A2CTrainer:
         aloss = actor_loss(
             self.actor, pred, actions, advantages, mask,
             objective=a2c.objective, kl_weight=a2c.kl_weight,
-            entropy_coef=a2c.entropy_coef, nll_eps=a2c.nll_eps,
+            entropy_coef=a2c.entropy_coef, nll_eps=a2c.nll_eps, nll_weight=a2c.nll_weight,
         )  # fmt: skip
         closs = value_loss(values, returns, mask)
         critic_total = a2c.value_coef * closs
