@@ -9,6 +9,11 @@ Figures (milliseconds, medians over repeats):
 * ``fwd_b{1,16}``: forward in eval mode under ``torch.no_grad`` (action selection);
 * ``frozen_fwd_b{1,16}``: the same forward of the TorchScript export
   (:func:`activeslam.vdp.export.freeze`: traced, frozen), the inference path for a robot;
+* ``onnx_fwd_b1``: the ONNX export of ``activeslam export``
+  (:func:`activeslam.agents.onnx_export.export_onnx` of ``ActorOutputs``: mu, Sigma and the
+  logits' mean and covariance) on onnxruntime's CPU provider with ``--threads`` intra-op
+  threads, timed round-robin with the frozen forward at batch 1 (skipped, with a note,
+  when onnxscript / onnxruntime are not installed);
 * ``fwdbwd_b{1,16}``: forward + backward (train mode at batch 16, eval mode at batch 1,
   where batch-norm cannot use batch statistics of 1x1 maps) of the actor loss: VDP
   0.5 * (NLL(onehot(a), mu, Sigma) + 1e-3 KL) (thesis code); DET cross-entropy.
@@ -133,11 +138,45 @@ def run_benchmarks(quick: bool, variants: list[str], clock: str = "wall") -> dic
             res[f"ratio_{key}"] = round(res[f"vdp_{key}_ms"] / res[f"det_{key}_ms"], 2)
         x = torch.rand(batch, 1, 32, 32, generator=torch.Generator().manual_seed(0)) * 5
         steps = {f"{name}_frozen_fwd_b{batch}_ms": _frozen_step(m, x) for name, m in frozen.items()}
+        if batch == 1:
+            steps.update(_onnx_steps(nets, x, res))
         res.update({k: round(v, 3) for k, v in _medians_ms(steps, repeats, inner, timer).items()})
         res[f"ratio_frozen_fwd_b{batch}"] = round(
             res[f"vdp_frozen_fwd_b{batch}_ms"] / res[f"det_frozen_fwd_b{batch}_ms"], 2
         )
+    if "vdp_onnx_fwd_b1_ms" in res:
+        res["ratio_onnx_fwd_b1"] = round(res["vdp_onnx_fwd_b1_ms"] / res["det_onnx_fwd_b1_ms"], 2)
     return res
+
+
+def _onnx_steps(nets: dict, x: torch.Tensor, res: dict) -> dict:
+    """``{vdp,det}_onnx_fwd_b1_ms`` steps: each actor exported as ``activeslam export``
+    does, run by onnxruntime on ``x`` with torch's thread count (empty if not installed)."""
+    import tempfile
+    from pathlib import Path
+
+    try:
+        import onnxruntime as ort
+
+        from activeslam.agents.onnx_export import ActorOutputs, export_onnx
+        from activeslam.runtime import INPUT_NAME, OUTPUTS
+        from activeslam.vdp.export import _inference_copy
+    except ImportError as exc:
+        res["onnx"] = f"skipped: {exc.name} is not installed"
+        return {}
+    res["onnxruntime"] = ort.__version__
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads, opts.inter_op_num_threads = torch.get_num_threads(), 1
+    feed = {INPUT_NAME: x.numpy()}
+    steps = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, kind in (("vdp", "bayes"), ("det", "det")):
+            path = Path(tmp) / f"{name}.onnx"
+            export_onnx(ActorOutputs(_inference_copy(nets[name])), (x.repeat(2, 1, 1, 1),),
+                        path, input_names=[INPUT_NAME], output_names=OUTPUTS[kind])  # fmt: skip
+            session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+            steps[f"{name}_onnx_fwd_b1_ms"] = lambda s=session: s.run(None, feed)
+    return steps
 
 
 def _frozen_step(module, x):

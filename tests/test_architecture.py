@@ -140,7 +140,7 @@ def test_activeslam_imported_before_gymnasium_use_the_envs_prefix():
 
 def test_every_stage_is_ordered():
     packages = {p.name for p in ROOT.iterdir() if (p / "__init__.py").exists()}
-    assert packages - {"vdp", "results", "cli"} == set(STAGES)
+    assert packages - {"vdp", "results", "cli", "runtime"} == set(STAGES)
 
 
 def test_functions_fit_on_a_screen():

@@ -12,7 +12,7 @@ from activeslam.allocator import tune_allocator
 from activeslam.errors import ConfigError
 from activeslam.rundir import RunLock, output_file
 
-__all__ = ["demo", "evaluate", "explore", "report", "sweep", "train", "world_render"]
+__all__ = ["demo", "evaluate", "explore", "export", "report", "sweep", "train", "world_render"]
 
 
 def notice(text: str) -> None:
@@ -83,6 +83,7 @@ def evaluate(args: argparse.Namespace) -> int:
     cfg = EvalConfig(
         noise=noise, levels=parse_levels(args.levels), epochs=args.epochs,
         epoch_steps=args.epoch_steps, robots=args.robots, seed=args.seed, mode=args.mode,
+        risk=args.risk,
         threshold=args.threshold, clip_min=0.0 if args.clip else None,
         include_clean=not args.no_clean, pgd_steps=args.pgd_steps, world=args.world,
         protocol=args.protocol,
@@ -151,4 +152,18 @@ def sweep(args: argparse.Namespace) -> int:
         return 1
     print(f"{outcome.networks} networks ({outcome.trials_run} run now); tables in "
           f"{outcome.out}: networks.csv, summary.csv, differences.csv, summary.md")  # fmt: skip
+    return 0
+
+
+def export(args: argparse.Namespace) -> int:
+    try:
+        from activeslam.apps.export import check_output, run_export
+    except ImportError as exc:  # the optional export packages
+        raise ConfigError(f"activeslam export needs {exc.name} (pip install onnx onnxscript "
+                          "onnxruntime)") from None  # fmt: skip
+    check_output(args.out, args.format)
+    result = run_export(args.checkpoint, args.out, args.format)
+    sigma = "" if result.sigma_rel is None else f", Sigma {result.sigma_rel:.1e} relative"
+    print(f"wrote {result.path} ({result.agent} actor; onnxruntime vs PyTorch: mu "
+          f"{result.mu_abs:.1e} absolute{sigma}; {result.seconds:.0f} s)")  # fmt: skip
     return 0

@@ -81,6 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_train_and_evaluate(sub, WORLD_HELP)
     _add_report_and_demo(sub)
     _add_sweep(sub)
+    _add_export(sub)
     return parser
 
 
@@ -148,7 +149,13 @@ def _add_train_and_evaluate(sub, world_help: str) -> None:
         "--robots", type=positive_int, default=16, help="robots in parallel (default 16)"
     )
     ev.add_argument("--seed", type=seed_int, default=0)
-    ev.add_argument("--mode", choices=["greedy", "override"], default="greedy")
+    ev.add_argument(
+        "--mode",
+        choices=["greedy", "override", "thompson", "risk-averse", "sample"],
+        default="greedy",
+        help="acting mode (docs/agents.md, 'Acting modes')",
+    )
+    ev.add_argument("--risk", type=float, default=1.0, help="risk-averse mode's k (default 1)")
     ev.add_argument(
         "--protocol", choices=["v2", "thesis"], default="v2",
         help="v2 (default): epochs from seeded random reachable poses, noisy actuation; "
@@ -209,3 +216,19 @@ def _add_sweep(sub) -> None:
     )
     sw.add_argument("--quiet", action="store_true", help="no Tune progress table")
     sw.set_defaults(func=commands.sweep)
+
+
+def _add_export(sub) -> None:
+    ex = sub.add_parser(
+        "export", help="export a checkpoint's actor for deployment (ONNX, onnxruntime)",
+        description="Export the actor of a checkpoint directory to one ONNX file with a "
+        "dynamic batch: mu and Sigma (B, 3, 3) of the action probabilities and the logits' "
+        "mean and covariance (the deterministic actor: mu and the logits), the observation "
+        "spec, action names, agent kind and checkpoint SHA-256 as metadata. It is checked "
+        "against PyTorch on onnxruntime; activeslam.runtime runs it without torch "
+        "(docs/deploy.md).",
+    )  # fmt: skip
+    ex.add_argument("checkpoint", metavar="CHECKPOINT", help="checkpoint directory")
+    ex.add_argument("--format", default="onnx", metavar="FORMAT", help="onnx (the default)")
+    ex.add_argument("--out", required=True, help="output file (FILE.onnx)")
+    ex.set_defaults(func=commands.export)

@@ -31,11 +31,16 @@ _NEG_OFF: dict[tuple, Tensor] = {}
 
 
 def _neg_off(n: int, like: Tensor) -> Tensor:
-    """I - 1 1^T (n, n): 0 on the diagonal, -1 elsewhere (cached per n, dtype, device)."""
+    """I - 1 1^T (n, n): 0 on the diagonal, -1 elsewhere (cached per n, dtype, device).
+
+    Not cached while ``torch.export`` / ``torch.compile`` trace: the tensor made then is a
+    tracing placeholder, which would break every later eager call."""
     key = (n, like.dtype, like.device)
     m = _NEG_OFF.get(key)
     if m is None:
-        m = _NEG_OFF[key] = torch.eye(n, dtype=like.dtype, device=like.device) - 1.0
+        m = torch.eye(n, dtype=like.dtype, device=like.device) - 1.0
+        if not torch.compiler.is_compiling():
+            _NEG_OFF[key] = m
     return m
 
 
