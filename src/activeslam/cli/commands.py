@@ -12,7 +12,17 @@ from activeslam.allocator import tune_allocator
 from activeslam.errors import ConfigError
 from activeslam.rundir import RunLock, output_file
 
-__all__ = ["demo", "evaluate", "explore", "export", "report", "sweep", "train", "world_render"]
+__all__ = [
+    "demo",
+    "evaluate",
+    "explore",
+    "export",
+    "report",
+    "sweep",
+    "train",
+    "tune",
+    "world_render",
+]
 
 
 def notice(text: str) -> None:
@@ -166,4 +176,27 @@ def export(args: argparse.Namespace) -> int:
     sigma = "" if result.sigma_rel is None else f", Sigma {result.sigma_rel:.1e} relative"
     print(f"wrote {result.path} ({result.agent} actor; onnxruntime vs PyTorch: mu "
           f"{result.mu_abs:.1e} absolute{sigma}; {result.seconds:.0f} s)")  # fmt: skip
+    return 0
+
+
+def tune(args: argparse.Namespace) -> int:
+    from activeslam.apps.sweep.ray_runner import SweepError
+    from activeslam.apps.tuning import run_tune
+
+    try:
+        tables = run_tune(args.spec, args.out, cpus=args.cpus, address=args.address,
+                          verbose=0 if args.quiet else 1, trial_initializer=tune_allocator)  # fmt: skip
+    except SweepError as exc:  # a trial failed: not the user's input, exit 1
+        print(f"activeslam: tune failed: {exc}", file=sys.stderr)
+        return 1
+    for objective, rows in tables.items():
+        best = rows[0] if rows else None
+        line = (
+            "no trial"
+            if best is None
+            else (
+                f"best {best['trial']}: return {best['final_return']:.1f} at {best['steps']} steps"
+            )
+        )
+        print(f"{objective}: {len(rows)} trials; {line}; {args.out}/{objective}/trials.csv")
     return 0

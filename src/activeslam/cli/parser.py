@@ -81,6 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_train_and_evaluate(sub, WORLD_HELP)
     _add_report_and_demo(sub)
     _add_sweep(sub)
+    _add_tune(sub)
     _add_export(sub)
     return parser
 
@@ -232,3 +233,22 @@ def _add_export(sub) -> None:
     ex.add_argument("--format", default="onnx", metavar="FORMAT", help="onnx (the default)")
     ex.add_argument("--out", required=True, help="output file (FILE.onnx)")
     ex.set_defaults(func=commands.export)
+
+
+def _add_tune(sub) -> None:
+    specs = sorted(p.stem for p in (Path(__file__).parents[1] / "apps/tuning/specs").glob("*.yaml"))
+    tu = sub.add_parser(
+        "tune", help="hyperparameter search of the Bayes objectives on Ray Tune (ASHA)",
+        description="Run (or resume) a search spec: for each objective, sample configurations, "
+        "train each in rungs, score it greedily after each rung, let ASHA stop the trials "
+        "behind; write OUT/<objective>/trials.csv and best.yaml.",
+    )  # fmt: skip
+    tu.add_argument("spec", metavar="SPEC",
+                    help=f"a search spec YAML file, or a built-in one: {', '.join(specs)}")  # fmt: skip
+    tu.add_argument("--out", required=True, help="search directory (results land here)")
+    tu.add_argument("--cpus", type=positive_int, default=None,
+                    help="CPUs for local Ray (default: all of this machine's)")  # fmt: skip
+    tu.add_argument("--address", default=None,
+                    help="an existing Ray cluster's address (default: a local Ray on this machine)")  # fmt: skip
+    tu.add_argument("--quiet", action="store_true", help="no Tune progress table")
+    tu.set_defaults(func=commands.tune)

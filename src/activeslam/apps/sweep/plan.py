@@ -21,10 +21,10 @@ from pathlib import Path
 from activeslam.agents.config import TrainConfig, training_config
 from activeslam.agents.trainer import same_run
 from activeslam.apps.evaluation import EvalConfig
-from activeslam.apps.sweep.spec import MODELS, SweepSpec
+from activeslam.apps.sweep.spec import MODELS, SweepSpec, TrainSpec
 from activeslam.config import replace_from_dict
 
-__all__ = ["EvalRun", "Network", "plan_networks", "plan_runs"]
+__all__ = ["EvalRun", "Network", "plan_networks", "plan_runs", "train_config"]
 
 ZOO = MODELS / "zoo"
 
@@ -61,11 +61,14 @@ class EvalRun:
         return out / "runs" / network.name / self.group / "levels"
 
 
-def _train_config(spec: SweepSpec, method: str, seed: int) -> TrainConfig:
-    t = spec.train
-    cfg = training_config(t.preset, t.config, agent=method, world=t.world, steps=t.steps,
-                          seed=seed)  # fmt: skip
+def train_config(t: TrainSpec, method: str, seed: int, steps: int | None = None,
+                 extra: dict | None = None) -> TrainConfig:  # fmt: skip
+    """The training config of one network: ``t``'s preset, file and overrides, then
+    ``extra`` (nested keys), one thread, no progress bar or TensorBoard."""
+    cfg = training_config(t.preset, t.config, agent=method, world=t.world,
+                          steps=t.steps if steps is None else steps, seed=seed)  # fmt: skip
     cfg = replace_from_dict(cfg, t.overrides, where="train.overrides")
+    cfg = replace_from_dict(cfg, extra or {}, where="trial")
     return replace_from_dict(cfg, {"progress": False, "tensorboard": False, "threads": 1})
 
 
@@ -86,7 +89,7 @@ def plan_networks(spec: SweepSpec, out: Path) -> list[Network]:
     nets = []
     for method in spec.methods:
         for seed in spec.seeds:
-            cfg = _train_config(spec, method, seed)
+            cfg = train_config(spec.train, method, seed)
             zoo = _zoo_match(cfg) if spec.train.zoo else None
             if zoo is not None:
                 nets.append(Network(f"{method}-seed{seed}", method, seed, str(zoo)))

@@ -5,9 +5,11 @@ starts a private Ray instance on this machine only (no address, no dashboard, no
 reporting); with ``address`` it joins an existing cluster, whose nodes must see ``out``
 at the same path (a shared file system) and have activeslam installed.
 
-Tune's own experiment state (``OUT/ray/``) is scratch: the trials keep their results in
-the sweep directory and skip what is finished, so each run starts Tune afresh rather than
-restoring an experiment (:mod:`activeslam.apps.sweep.trial`).
+A sweep's Tune state (``OUT/ray/sweep``) is scratch: its trials keep their results in
+the sweep directory and skip what is finished, so each run starts Tune afresh
+(:mod:`activeslam.apps.sweep.trial`). A search (``activeslam tune``) restores its
+experiment instead, so the sampled configurations and the scheduler's decisions survive
+a kill (:func:`fit`).
 """
 
 from __future__ import annotations
@@ -15,13 +17,13 @@ from __future__ import annotations
 import logging
 import os
 import shutil
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from activeslam.errors import ActiveSLAMError, ConfigError
 
-__all__ = ["SweepError", "run_trials"]
+__all__ = ["SweepError", "fit", "run_trials"]
 
 
 class SweepError(ActiveSLAMError):
@@ -45,7 +47,6 @@ def _start(ray, cpus: int | None, address: str | None) -> bool:
         return False
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     os.environ.setdefault("RAY_DEDUP_LOGS", "0")
-    os.environ.setdefault("TUNE_DISABLE_AUTO_CALLBACK_LOGGERS", "1")
     if address is not None:
         ray.init(address=address, logging_level=logging.WARNING)
     else:
@@ -69,28 +70,45 @@ def run_trials(fn: Callable[[Any, Callable[[dict], None]], Any], items: dict[str
     :class:`SweepError` after all trials ended if any failed."""
     if not items:
         return
+    _, tune = _import_ray()
+    trainable = tune.with_parameters(_trial, fn=fn, items=items)
+    fit(trainable, {"trial": tune.grid_search(list(items))}, out, "sweep", cpus=cpus,
+        address=address, verbose=verbose, fresh=True,
+        tune_config={"trial_name_creator": lambda t: t.config["trial"],
+                     "trial_dirname_creator": lambda t: t.config["trial"]})  # fmt: skip
+
+
+def fit(trainable, param_space: dict, out: Path, name: str, *, cpus: int | None = None,
+        address: str | None = None, verbose: int = 1, fresh: bool = False,
+        tune_config: dict | None = None):  # fmt: skip
+    """Fit a Tune experiment ``name`` stored in ``out/ray/name`` (1 CPU per trial):
+    restored from there if it exists and ``fresh`` is False, else started anew. Returns
+    the result grid; raises :class:`SweepError` if a trial failed."""
     ray, tune = _import_ray()
     started = _start(ray, cpus, address)
     storage = (Path(out) / "ray").resolve()
-    shutil.rmtree(storage / "sweep", ignore_errors=True)
+    path = storage / name
+    if fresh:
+        shutil.rmtree(path, ignore_errors=True)
+    trainable = tune.with_resources(trainable, {"cpu": 1})
     try:
-        trainable = tune.with_resources(tune.with_parameters(_trial, fn=fn, items=items),
-                                        {"cpu": 1})  # fmt: skip
-        tuner = tune.Tuner(
-            trainable,
-            param_space={"trial": tune.grid_search(list(items))},
-            tune_config=tune.TuneConfig(trial_name_creator=lambda t: t.config["trial"],
-                                        trial_dirname_creator=lambda t: t.config["trial"]),
-            run_config=tune.RunConfig(name="sweep", storage_path=str(storage), verbose=verbose),
-        )  # fmt: skip
+        if not fresh and tune.Tuner.can_restore(str(path)):
+            tuner = tune.Tuner.restore(str(path), trainable, resume_errored=True)
+        else:
+            tuner = tune.Tuner(
+                trainable, param_space=param_space,
+                tune_config=tune.TuneConfig(**(tune_config or {})),
+                run_config=tune.RunConfig(name=name, storage_path=str(storage), verbose=verbose),
+            )  # fmt: skip
         grid = tuner.fit()
     finally:
         if started:
             ray.shutdown()
-    _raise_failures(grid, list(items))
+    _raise_failures(grid)
+    return grid
 
 
-def _raise_failures(grid, names: Sequence[str]) -> None:
+def _raise_failures(grid) -> None:
     failed = [(r.config.get("trial", "?"), r.error) for r in grid if r.error is not None]
     if failed:
         name, err = failed[0]

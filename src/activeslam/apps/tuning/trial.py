@@ -1,0 +1,103 @@
+"""One search trial: train a sampled configuration in rungs, scoring each rung greedily.
+
+The trial trains into ``OUT/<objective>/trials/<trial id>/train`` up to each budget of
+:attr:`TuneSpec.budgets` (the trainer extends a run by resuming it with a larger budget),
+evaluates the checkpoint greedily on the clean level (``evaluate``), stores the score in
+``evals.json`` and reports ``{eval_return, steps}`` to the scheduler, which may stop it.
+A restored trial reports its stored scores again and goes on from its last checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from activeslam.agents.config import TrainConfig
+from activeslam.apps.sweep.plan import train_config
+from activeslam.apps.tuning.spec import TuneSpec
+from activeslam.rundir import RunLock
+
+__all__ = ["SearchSetup", "nested", "run_trial", "search_trial", "trial_config"]
+
+
+@dataclass(frozen=True)
+class SearchSetup:
+    spec: TuneSpec
+    out: Path
+    initializer: Callable[[], None] | None = None
+
+
+def nested(flat: dict[str, Any]) -> dict[str, Any]:
+    """``{"a2c.kl_weight": x}`` -> ``{"a2c": {"kl_weight": x}}``."""
+    out: dict[str, Any] = {}
+    for path, value in flat.items():
+        *sections, key = path.split(".")
+        node = out
+        for s in sections:
+            node = node.setdefault(s, {})
+        node[key] = value
+    return out
+
+
+def trial_config(spec: TuneSpec, config: dict[str, Any]) -> TrainConfig:
+    """The training config of a sampled ``config`` (``objective`` plus dotted paths)."""
+    params = {k: v for k, v in config.items() if k != "objective"}
+    extra = nested({**params, "a2c.objective": config["objective"]})
+    return train_config(spec.train, "bayes", spec.seed, spec.max_steps, extra)
+
+
+def _write_json(path: Path, data) -> None:
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_text(json.dumps(data, indent=1, sort_keys=True))
+    os.replace(tmp, path)
+
+
+def _score(checkpoint: Path, spec: TuneSpec) -> float:
+    from activeslam.apps.evaluation import EvalConfig, evaluate
+
+    e = spec.evaluate
+    cfg = EvalConfig(noise="none", epochs=e.epochs, epoch_steps=e.epoch_steps, robots=e.robots,
+                     seed=e.seed, protocol=e.protocol, world=spec.train.world)  # fmt: skip
+    return float(evaluate(str(checkpoint), cfg).levels[0].return_.mean)
+
+
+def _train_to(cfg: TrainConfig, run_dir: Path, steps: int) -> None:
+    from activeslam.agents import train
+
+    resume = (run_dir / "checkpoint" / "meta.json").is_file()
+    force = not resume and run_dir.is_dir() and any(run_dir.iterdir())
+    with RunLock(run_dir, "train") as locked:
+        train(replace(cfg, steps=steps), locked, resume=resume, force=force)
+
+
+def run_trial(config: dict[str, Any], setup: SearchSetup, trial_id: str,
+              report: Callable[[dict], None]) -> None:  # fmt: skip
+    """Train and score ``config`` rung by rung (see module docstring)."""
+    torch.set_num_threads(1)
+    d = setup.out / config["objective"] / "trials" / trial_id
+    d.mkdir(parents=True, exist_ok=True)
+    _write_json(d / "params.json", config)
+    evals_path = d / "evals.json"
+    evals = json.loads(evals_path.read_text()) if evals_path.is_file() else {}
+    cfg = trial_config(setup.spec, config)
+    for budget in setup.spec.budgets:
+        if str(budget) not in evals:
+            _train_to(cfg, d / "train", budget)
+            evals[str(budget)] = _score(d / "train" / "checkpoint", setup.spec)
+            _write_json(evals_path, evals)
+        report({"eval_return": evals[str(budget)], "steps": budget})
+
+
+def search_trial(config: dict[str, Any], setup: SearchSetup) -> None:
+    """A Tune trial (module level, picklable)."""
+    from ray import tune
+
+    if setup.initializer is not None:
+        setup.initializer()
+    run_trial(config, setup, tune.get_context().get_trial_id(), tune.report)

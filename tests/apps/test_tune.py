@@ -1,0 +1,65 @@
+"""``activeslam tune``: search specs, and a tiny ASHA search end to end on a local Ray."""
+
+import math
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from activeslam.apps.tuning import load_tune_spec
+from activeslam.apps.tuning.trial import nested, trial_config
+from activeslam.errors import ConfigError
+
+
+def test_the_builtin_search_covers_the_issues_space():
+    spec = load_tune_spec("objectives")
+    assert set(spec.objectives) == {"thesis", "thesis-inside", "code"} and spec.trials >= 24
+    assert spec.max_steps >= 100_000 and spec.budgets[-1] == spec.max_steps
+    assert {"a2c.nll_weight", "a2c.kl_weight", "network.rho_init", "a2c.nll_eps",
+            "a2c.adam_lr", "a2c.normalize_advantages"} <= set(spec.space)  # fmt: skip
+
+
+def test_a_sampled_configuration_becomes_a_training_config():
+    spec = load_tune_spec("objectives")
+    cfg = trial_config(spec, {"objective": "thesis-inside", "a2c.kl_weight": 1e-5,
+                              "network.rho_init": -5.0})  # fmt: skip
+    assert cfg.agent == "bayes" and cfg.a2c.objective == "thesis-inside"
+    assert cfg.a2c.kl_weight == 1e-5 and cfg.network.rho_init == -5.0
+    assert cfg.steps == spec.max_steps and cfg.threads == 1
+    assert nested({"a.b.c": 1, "a.d": 2}) == {"a": {"b": {"c": 1}, "d": 2}}
+
+
+@pytest.mark.parametrize(
+    ("text", "field"),
+    [
+        ("objectives: [elbo]\n", "objectives"),
+        ("space: {a2c.kl_wieght: {choice: [1]}}\n", "space.a2c.kl_wieght"),
+        ("space: {a2c.kl_weight: {normal: [0, 1]}}\n", "space.a2c.kl_weight"),
+        ("space: {a2c.kl_weight: {loguniform: [0, 1]}}\n", "loguniform"),
+        ("space: {a2c.kl_weight: {uniform: [2, 1]}}\n", "uniform"),
+        ("report_every: 0\n", "report_every"),
+        ("reduction_factor: 1\n", "reduction_factor"),
+    ],
+)
+def test_a_bad_search_spec_names_its_field(tmp_path, text, field):
+    p = tmp_path / "s.yaml"
+    p.write_text(text)
+    with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
+        load_tune_spec(p)
+
+
+def test_a_tiny_search_runs_and_resumes(tmp_path):
+    pytest.importorskip("ray.tune", reason="the ray extra (activeslam[ray]) is part of dev")
+    cmd = [sys.executable, "-m", "activeslam.cli", "tune", "tiny", "--out", str(tmp_path),
+           "--cpus", "2", "--quiet"]  # fmt: skip
+    first = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    assert first.returncode == 0, first.stdout + first.stderr
+    table = (tmp_path / "thesis" / "trials.csv").read_text().splitlines()
+    assert len(table) == 1 + 3 and table[0].startswith("objective,trial,")
+    best = yaml.safe_load((tmp_path / "thesis" / "best.yaml").read_text())
+    assert best["steps"] == 512 and math.isfinite(best["final_return"])
+    assert best["overrides"]["a2c"]["objective"] == "thesis"
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stdout + again.stderr
+    assert (tmp_path / "thesis" / "trials.csv").read_text().splitlines() == table
