@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from activeslam.apps.sweep import builtin_specs, load_spec, plan_networks, plan_runs
+from activeslam.apps.sweep import builtin_specs, load_spec, plan_networks, plan_runs, plan_sweep
+from activeslam.apps.sweep.run import interleaved
 from activeslam.apps.sweep.tables import difference_rows, summary_rows
 from activeslam.errors import ConfigError
 from activeslam.report.across_networks import headline_markdown
@@ -39,6 +40,20 @@ def test_study_reuses_the_zoo_networks_trained_with_the_shipped_config(tmp_path)
             assert net.train is None, f"{net.name} would be retrained: its config differs"
             assert Path(net.checkpoint) == zoo / method / f"seed{seed}"
     assert nets["det-shipped"].method == "det-shipped"
+
+
+def test_trials_go_round_robin_over_methods(tmp_path):
+    plan = interleaved(plan_sweep(load_spec("study"), tmp_path))
+    names = [net.name for net, _ in plan]
+    assert names[:6] == [
+        "det-seed0",
+        "bayes-seed0",
+        "det-shipped",
+        "bayes-shipped",
+        "det-seed1",
+        "bayes-seed1",
+    ]  # each named network is its own group
+    assert sorted(names) == sorted(n.name for n in plan_networks(load_spec("study"), tmp_path))
 
 
 def test_a_network_outside_the_zoo_is_trained_into_the_sweep(tmp_path):

@@ -35,6 +35,16 @@ def plan_sweep(spec: SweepSpec, out: Path) -> list[tuple[Network, list[EvalRun]]
     return [(net, plan_runs(spec, net)) for net in plan_networks(spec, out)]
 
 
+def interleaved(plan: list[tuple[Network, list[EvalRun]]]) -> list[tuple[Network, list[EvalRun]]]:
+    """The plan in round-robin order over methods (det0, bayes0, det1, bayes1, ...), so a
+    sweep stopped midway has results for every method."""
+    by_method: dict[str, list] = {}
+    for item in plan:
+        by_method.setdefault(item[0].method, []).append(item)
+    queues = list(by_method.values())
+    return [q[i] for i in range(max(map(len, queues), default=0)) for q in queues if i < len(q)]
+
+
 def _done(net: Network, runs: list[EvalRun], out: Path) -> bool:
     trained = net.train is None or (Path(net.checkpoint).parent / "metrics.json").is_file()
     return trained and all((r.directory(out, net) / "metrics.json").is_file() for r in runs)
@@ -60,7 +70,7 @@ def run_sweep(spec: str | Path, out: str | Path, *, cpus: int | None = None,
         (root / "spec.yaml").write_text(yaml.safe_dump(to_dict(parsed), sort_keys=False))
         plan = plan_sweep(parsed, root)
         todo = {net.name: (net, runs, root, trial_initializer)
-                for net, runs in plan if not _done(net, runs, root)}  # fmt: skip
+                for net, runs in interleaved(plan) if not _done(net, runs, root)}  # fmt: skip
         run_trials(sweep_trial, todo, root, cpus=cpus, address=address, verbose=verbose)
         tables = write_tables(root, plan, parsed.method_pairs)
         title = f"Sweep {Path(str(spec)).stem}: {len(plan)} networks"
