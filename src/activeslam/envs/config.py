@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -51,13 +52,21 @@ class EnvConfig:
     """Recompute the SLAM map coverage every this many keyframes (0: never; info
     ``coverage`` then stays at its reset value)."""
     reward: RewardConfig = field(default_factory=RewardConfig)
-    """Constants of the thesis reward, eq 3.6."""
+    """The reward preset and its constants (default ``thesis``, eq 3.6). Also takes a
+    preset name, ``reward="exploration"`` being ``RewardConfig(preset="exploration")``,
+    or a mapping of fields; see :data:`~activeslam.envs.reward.REWARD_PRESETS`."""
     slam: SlamConfig = field(default_factory=SlamConfig)
     """SLAM back end (keyframes, ICP, loop closure, D-opt criterion)."""
     sim: SimConfig = field(default_factory=SimConfig)
     """Robot, odometry, LiDAR and depth camera."""
 
     def __post_init__(self) -> None:
+        if isinstance(self.reward, str | Mapping):  # a preset name or a mapping of fields
+            object.__setattr__(self, "reward", _reward_config(self.reward))
+        if not isinstance(self.reward, RewardConfig):
+            raise ConfigError(
+                f"reward must be a RewardConfig, a preset name or a mapping, got {self.reward!r}"
+            )
         if self.max_episode_steps < 1:
             raise ConfigError(f"max_episode_steps must be >= 1, got {self.max_episode_steps}")
         if self.coverage_interval < 0:
@@ -68,6 +77,13 @@ class EnvConfig:
             raise ConfigError(f"obs={self.obs!r} needs the depth camera: sim.render_depth=True")
 
 
+def _reward_config(value: str | Mapping[str, Any]) -> RewardConfig:
+    """``reward="exploration"`` -> ``RewardConfig(preset="exploration")``; a mapping is checked."""
+    if isinstance(value, str):
+        return RewardConfig(preset=value)
+    return from_dict(RewardConfig, value, where="reward")
+
+
 ENV_KEYWORDS = tuple(f.name for f in dataclasses.fields(EnvConfig))
 
 
@@ -75,8 +91,10 @@ def make_env_config(config: EnvConfig | None, overrides: dict[str, Any], *, extr
     """``config`` (default :class:`EnvConfig`) with keyword ``overrides`` applied, checked.
 
     A nested override replaces the whole sub-config (``reward={"eta": 0.02}`` is
-    ``RewardConfig(eta=0.02)``). An unknown keyword raises :class:`ConfigError`
-    naming the valid ones (``extra`` names the caller's own keywords for that message).
+    ``RewardConfig(eta=0.02)``); ``reward`` also takes a preset name
+    (``reward="exploration"`` is ``RewardConfig(preset="exploration")``). An unknown
+    keyword raises :class:`ConfigError` naming the valid ones (``extra`` names the
+    caller's own keywords for that message).
     """
     base = EnvConfig() if config is None else config
     if not isinstance(base, EnvConfig):
@@ -89,4 +107,6 @@ def make_env_config(config: EnvConfig | None, overrides: dict[str, Any], *, extr
         )
     data = {name: getattr(base, name) for name in ENV_KEYWORDS}
     data.update(overrides)
+    if isinstance(data["reward"], str):
+        data["reward"] = _reward_config(data["reward"])
     return from_dict(EnvConfig, data, where="ActiveSLAM-v0")

@@ -20,14 +20,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from activeslam.envs.config import EnvConfig
-from activeslam.envs.reward import reward_terms
+from activeslam.envs.reward import REWARD_PRESETS, RewardInputs, compute_reward
 from activeslam.errors import ConfigError
 from activeslam.seeding import SEED_HIGH
 from activeslam.sim import THESIS_ACTIONS, BatchSimulator
 from activeslam.slam import ActiveSlam
 from activeslam.world import World, load_world
 
-__all__ = ["Engine", "EngineStep", "world_bounds"]
+__all__ = ["Engine", "EngineStep", "known_cells", "world_bounds"]
 
 
 @dataclass
@@ -39,11 +39,14 @@ class EngineStep:
     lidar: np.ndarray
     """(N, B) float32 ranges [m], no return = ``inf`` (what SLAM gets)."""
     reward: np.ndarray
-    """(N,) float64 reward, thesis eq 3.6."""
+    """(N,) float64 reward of the configured preset (default ``thesis``, eq 3.6):
+    ``reward_base + reward_uncertainty``."""
     reward_base: np.ndarray
-    """(N,) the reward's base term (-100, 1 or -0.1)."""
+    """(N,) the reward's terms other than ``uncertainty``, summed (thesis: -100, 1 or -0.1)."""
     reward_uncertainty: np.ndarray
-    """(N,) the reward's tanh(eta / D-opt) term (0 on a collision)."""
+    """(N,) the reward's uncertainty term (thesis: tanh(eta / D-opt), 0 on a collision)."""
+    reward_terms: dict[str, np.ndarray]
+    """Each term of the preset by name ((N,) arrays; 0 on a reset)."""
     terminated: np.ndarray
     """(N,) bool: the episode ended in a collision (``on_collision="terminate"``)."""
     collided: np.ndarray
@@ -74,6 +77,17 @@ class EngineStep:
     """(N,) int: NaN/Inf sensor values replaced this step (depth -> 0, LiDAR NaN -> inf)."""
     episode_step: np.ndarray
     """(N,) int: steps taken in the current episode."""
+
+
+def known_cells(slam: ActiveSlam) -> int:
+    """Cells of ``slam``'s occupancy grid classed free or occupied (as its
+    ``occupancy_map()``: not -1); rebuilds the map first after a loop closure."""
+    logodds = slam.logodds()
+    grid = slam.grid
+    return int(
+        np.count_nonzero(logodds < grid.free_below)
+        + np.count_nonzero(logodds > grid.occupied_above)
+    )
 
 
 def world_bounds(world: World) -> tuple[float, float, float, float]:
@@ -114,6 +128,11 @@ class Engine:
         self.actions = THESIS_ACTIONS
         self._velocity = np.asarray(THESIS_ACTIONS.commands, dtype=np.float64)
         self._turning = THESIS_ACTIONS.is_turn(np.arange(len(THESIS_ACTIONS)))
+        self.reward_preset = REWARD_PRESETS[config.reward.preset]
+        self._track_map = self.reward_preset.needs_map
+        self._cell_area = float(config.slam.map_resolution) ** 2
+        self._known = np.zeros(n, dtype=np.int64)
+        """Known (free or occupied) cells of each robot's SLAM map, when the reward needs it."""
         self._spawns = self._spawn_table()
         # Per-robot episode state.
         self.episode_step = np.zeros(n, dtype=np.int64)
@@ -240,7 +259,10 @@ class Engine:
             self._traj_len[index] = 1
         self.last_depth = depth
         zeros, false = np.zeros(self.n), np.zeros(self.n, dtype=bool)
-        return self._snapshot(st, depth, lidar, n_bad, zeros, zeros.copy(), false, false.copy())
+        terms = {t: np.zeros(self.n) for t in self.reward_preset.terms}
+        return self._snapshot(
+            st, depth, lidar, n_bad, zeros, zeros.copy(), terms, false, false.copy()
+        )
 
     def _restart(self, i: int, pose: np.ndarray, scan: np.ndarray) -> None:
         """A new episode of robot ``i`` at ``pose``: a fresh SLAM and counters."""
@@ -250,13 +272,17 @@ class Engine:
         self._pose_cov[i] = slam.covariance
         self._d_opt[i] = slam.uncertainty()
         self.coverage[i] = slam.coverage(self.world) if self.config.coverage_interval else 0.0
+        if self._track_map:
+            self._known[i] = known_cells(slam)
         self.episode_step[i] = 0
         self.episodes[i] += 1
         self._kf_count[i] = 0
         self.distance[i] = 0.0
         self._kf[i] = self._lc[i] = False
 
-    def _snapshot(self, st, depth, lidar, n_bad, base, bonus, terminated, collided) -> EngineStep:
+    def _snapshot(
+        self, st, depth, lidar, n_bad, base, bonus, terms, terminated, collided
+    ) -> EngineStep:
         """The step's arrays plus copies of the engine's per-robot state."""
         return EngineStep(
             depth=depth,
@@ -264,6 +290,7 @@ class Engine:
             reward=base + bonus,
             reward_base=base,
             reward_uncertainty=bonus,
+            reward_terms=terms,
             terminated=terminated,
             collided=collided,
             truncated=self.episode_step >= self.config.max_episode_steps,
@@ -298,6 +325,8 @@ class Engine:
         if active is not None:
             respawn &= active
         depth, lidar, n_bad = self._sanitise(st.depth, st.lidar)
+        d_opt_prev = self._d_opt.copy()
+        known_prev = self._known.copy()
         self._kf[:] = False
         self._lc[:] = False
         for i in range(self.n):
@@ -307,14 +336,20 @@ class Engine:
             st, depth, lidar, n_bad = self._respawn(
                 np.flatnonzero(respawn), st, depth, lidar, n_bad
             )
-        base, bonus = reward_terms(
-            collided, self._turning[actions], self._d_opt, self.config.reward
+        inputs = RewardInputs(
+            collided=collided,
+            turning=self._turning[actions],
+            uncertainty=self._d_opt,
+            uncertainty_prev=d_opt_prev,
+            new_area=(self._known - known_prev) * self._cell_area if self._track_map else None,
+            loop_closure=self._lc,
         )
+        base, bonus, terms = compute_reward(inputs, self.config.reward)
         self.episode_step += 1
         self._record_trajectory(st.pose)
         self.last_depth = depth
         terminated = collided & (self.config.on_collision == "terminate")
-        return self._snapshot(st, depth, lidar, n_bad, base, bonus, terminated, collided)
+        return self._snapshot(st, depth, lidar, n_bad, base, bonus, terms, terminated, collided)
 
     def _update_slam(self, i: int, odom_delta, odom_cov, scan) -> None:
         """One SLAM step of robot ``i``; coverage every ``coverage_interval`` keyframes."""
@@ -330,6 +365,8 @@ class Engine:
             interval = self.config.coverage_interval
             if interval and self._kf_count[i] % interval == 0:
                 self.coverage[i] = slam.coverage(self.world)
+            if self._track_map:  # the map changes at keyframes only
+                self._known[i] = known_cells(slam)
         self._lc[i] = est.loop_closure
         self.slam_seconds[i] += time.perf_counter() - t0
 
@@ -345,6 +382,8 @@ class Engine:
             self._pose_est[i] = slam.pose
             self._pose_cov[i] = slam.covariance
             self._d_opt[i] = slam.uncertainty()
+            if self._track_map:
+                self._known[i] = known_cells(slam)
             self.slam_seconds[i] += time.perf_counter() - t0
         if depth is not None:
             depth = depth.copy()

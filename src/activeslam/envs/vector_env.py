@@ -13,6 +13,7 @@ from gymnasium.vector.utils import batch_space
 from activeslam.envs.config import EnvConfig, make_env_config
 from activeslam.envs.core import Engine, EngineStep
 from activeslam.envs.env import render_robot
+from activeslam.envs.reward import reward_info_keys
 from activeslam.envs.spaces import action_space, check_actions, observation_space
 from activeslam.errors import ConfigError
 from activeslam.policy.base import PolicyContext
@@ -44,7 +45,10 @@ class ActiveSLAMVectorEnv(VectorEnv):
     call; each robot has its own :class:`~activeslam.slam.ActiveSlam`. Spaces,
     reward, episode ends and info keys are those of
     :class:`~activeslam.envs.ActiveSLAMEnv` (info values are arrays over robots,
-    each key with a ``_key`` mask as Gymnasium vector envs do).
+    each key with a ``_key`` mask as Gymnasium vector envs do), plus
+    ``reward_<term>`` for each term of the reward preset beyond ``reward_base`` and
+    ``reward_uncertainty`` (none for ``thesis``; ``exploration``: ``reward_cells``,
+    ``reward_collision``, ``reward_loop_closure``).
 
     Seeding: ``reset(seed=s)`` seeds sub-env ``i`` with ``s + i`` (a list of seeds
     is taken as is), like :class:`gymnasium.vector.SyncVectorEnv`; sub-env ``i``
@@ -106,6 +110,9 @@ class ActiveSLAMVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._obs_kind = self.config.obs
+        self._term_keys = tuple(
+            (key, key[len("reward_") :]) for key in reward_info_keys(self.config.reward.preset)
+        )
         self._rngs: list[np.random.Generator] | None = None
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._mask = np.ones(num_envs, dtype=bool)
@@ -223,6 +230,9 @@ class ActiveSLAMVectorEnv(VectorEnv):
         for key in _INFO_KEYS:
             info[key] = getattr(out, key)
             info["_" + key] = m
+        for key, term in self._term_keys:  # the preset's other terms (none for thesis)
+            info[key] = out.reward_terms[term]
+            info["_" + key] = m
         return info
 
 
@@ -233,9 +243,18 @@ def _merge_rows(out: EngineStep, reset: EngineStep, rows: np.ndarray) -> None:
         if dst is None:
             continue
         src = getattr(reset, name)
-        if dst.dtype != src.dtype:  # sanitised arrays keep the simulator's dtypes
-            src = src.astype(dst.dtype)
-        if not dst.flags.writeable:
-            dst = dst.copy()
-            setattr(out, name, dst)
-        dst[rows] = src[rows]
+        if isinstance(dst, dict):  # reward_terms
+            for key in dst:
+                dst[key] = _merged(dst[key], src[key], rows)
+        else:
+            setattr(out, name, _merged(dst, src, rows))
+
+
+def _merged(dst: np.ndarray, src: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """``dst`` with ``rows`` from ``src`` (in place unless ``dst`` is read-only)."""
+    if dst.dtype != src.dtype:  # sanitised arrays keep the simulator's dtypes
+        src = src.astype(dst.dtype)
+    if not dst.flags.writeable:
+        dst = dst.copy()
+    dst[rows] = src[rows]
+    return dst
