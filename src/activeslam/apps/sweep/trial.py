@@ -16,10 +16,11 @@ from pathlib import Path
 
 import torch
 
+from activeslam.agents.config import TrainConfig
 from activeslam.apps.sweep.plan import EvalRun, Network
 from activeslam.rundir import RunLock
 
-__all__ = ["ensure_trained", "run_network"]
+__all__ = ["ensure_trained", "run_network", "train_or_resume"]
 
 Report = Callable[[dict], None]
 
@@ -31,18 +32,25 @@ def _finished(run_dir: Path, steps: int) -> bool:
         return False
 
 
+def train_or_resume(cfg: TrainConfig, run_dir: Path) -> None:
+    """Train ``cfg`` into ``run_dir``: resume it from its checkpoint (a finished run is left
+    as it is; a larger budget extends it), or start anew if it has none (a run killed
+    before its first checkpoint leaves files that are removed)."""
+    from activeslam.agents import train
+
+    resume = (run_dir / "checkpoint" / "meta.json").is_file()
+    force = not resume and run_dir.is_dir() and any(run_dir.iterdir())
+    with RunLock(run_dir, "train") as locked:
+        train(cfg, locked, resume=resume, force=force)
+
+
 def ensure_trained(network: Network) -> str:
     """The network's checkpoint dir, after training (or resuming) it if needed."""
     if network.train is None:
         return network.checkpoint
-    from activeslam.agents import train
-
     run_dir = Path(network.checkpoint).parent
     if not _finished(run_dir, network.train.steps):
-        resume = (run_dir / "checkpoint" / "meta.json").is_file()
-        force = not resume and run_dir.is_dir() and any(run_dir.iterdir())  # killed early
-        with RunLock(run_dir, "train") as locked:
-            train(network.train, locked, resume=resume, force=force)
+        train_or_resume(network.train, run_dir)
     return network.checkpoint
 
 

@@ -20,8 +20,8 @@ import torch
 
 from activeslam.agents.config import TrainConfig
 from activeslam.apps.sweep.plan import train_config
+from activeslam.apps.sweep.trial import train_or_resume
 from activeslam.apps.tuning.spec import TuneSpec
-from activeslam.rundir import RunLock
 
 __all__ = ["SearchSetup", "nested", "run_trial", "search_trial", "trial_config"]
 
@@ -67,15 +67,6 @@ def _score(checkpoint: Path, spec: TuneSpec) -> float:
     return float(evaluate(str(checkpoint), cfg).levels[0].return_.mean)
 
 
-def _train_to(cfg: TrainConfig, run_dir: Path, steps: int) -> None:
-    from activeslam.agents import train
-
-    resume = (run_dir / "checkpoint" / "meta.json").is_file()
-    force = not resume and run_dir.is_dir() and any(run_dir.iterdir())
-    with RunLock(run_dir, "train") as locked:
-        train(replace(cfg, steps=steps), locked, resume=resume, force=force)
-
-
 def run_trial(config: dict[str, Any], setup: SearchSetup, trial_id: str,
               report: Callable[[dict], None]) -> None:  # fmt: skip
     """Train and score ``config`` rung by rung (see module docstring)."""
@@ -88,7 +79,7 @@ def run_trial(config: dict[str, Any], setup: SearchSetup, trial_id: str,
     cfg = trial_config(setup.spec, config)
     for budget in setup.spec.budgets:
         if str(budget) not in evals:
-            _train_to(cfg, d / "train", budget)
+            train_or_resume(replace(cfg, steps=budget), d / "train")
             evals[str(budget)] = _score(d / "train" / "checkpoint", setup.spec)
             _write_json(evals_path, evals)
         report({"eval_return": evals[str(budget)], "steps": budget})
