@@ -127,7 +127,10 @@ def _add_train_and_evaluate(sub, world_help: str) -> None:
                        help="start anew in an OUT that holds a run (deletes its run files)")  # fmt: skip
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
     train.set_defaults(func=commands.train)
+    _add_evaluate(sub)
 
+
+def _add_evaluate(sub) -> None:
     ev = sub.add_parser("evaluate", help="robustness sweep of a checkpoint under noise or attacks")
     ev.add_argument(
         "--checkpoint", required=True,
