@@ -12,7 +12,7 @@ import activeslam
 
 ROOT = Path(activeslam.__file__).parent
 STAGES = ("world", "sim", "slam", "policy", "envs", "rollout", "agents", "robustness", "report",
-          "apps")  # fmt: skip
+          "ros", "apps")  # fmt: skip
 ORDER = {name: i for i, name in enumerate(STAGES)}
 SHARED = {"errors", "config", "allocator", "seeding", "results", "rundir", "__init__"}
 VDP_THIRD_PARTY = {"torch", "numpy"}  # besides these, vdp imports the standard library only

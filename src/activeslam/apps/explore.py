@@ -83,10 +83,12 @@ def run_explore(
     slam_config: SlamConfig | None = None,
     progress: bool | None = None,
     stop_when_done: bool = True,
+    record: str | Path | None = None,
 ) -> ExplorationResult:
     """Explore ``world`` for up to ``steps`` steps with ``agent``; write DIR files; return the result.
 
     ``stop_when_done``: the frontier agent stops early when no frontier is left.
+    ``record``: also write the run's ROS 2 topics to this MCAP file (docs/ros.md).
     """
     if agent not in AGENTS:
         raise ConfigError(f"--agent {agent!r}: expected one of {list(AGENTS)}")
@@ -101,8 +103,15 @@ def run_explore(
     rollout.reset(seed)
     log = _Log(w)
     log.add(0, rollout.info, env.slams[0])
+    recorder = None
+    if record is not None:
+        from activeslam.ros.record import explore_recorder
+
+        recorder = explore_recorder(record, rollout, world=str(world), seed=seed)
     t0 = time.perf_counter()
     n, done = _drive(rollout, log, steps, stop_when_done, progress)
+    if recorder is not None:
+        recorder.close()
     result = _result(agent, str(world), seed, steps, n, done, env, log, time.perf_counter() - t0)
     _write_files(out, env, log, result)
     env.close()

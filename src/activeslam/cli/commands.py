@@ -18,6 +18,7 @@ __all__ = [
     "explore",
     "export",
     "report",
+    "ros",
     "sweep",
     "train",
     "tune",
@@ -44,9 +45,13 @@ def explore(args: argparse.Namespace) -> int:
     from activeslam.apps.explore import run_explore
     from activeslam.results import to_json
 
+    if args.record:
+        from activeslam.ros.record import check_path
+
+        check_path(args.record)
     with RunLock(args.out, "explore") as out:
         result = run_explore(agent=args.agent, world=args.world, steps=args.steps,
-                             seed=args.seed, out=out)  # fmt: skip
+                             seed=args.seed, out=out, record=args.record)  # fmt: skip
     print(json.dumps(to_json(result), indent=None)[:2000])
     print(f"wrote {out / 'metrics.json'}")
     return 0
@@ -200,3 +205,27 @@ def tune(args: argparse.Namespace) -> int:
         )
         print(f"{objective}: {len(rows)} trials; {line}; {args.out}/{objective}/trials.csv")
     return 0
+
+
+def ros(args: argparse.Namespace) -> int:
+    """``activeslam ros sim`` / ``ros agent``: run the node until SIGINT (docs/ros.md)."""
+    if args.ros_command == "sim" and args.record:
+        from activeslam.ros.record import check_path
+
+        check_path(args.record)
+    try:
+        import rclpy  # noqa: F401
+    except ImportError:
+        raise ConfigError("activeslam ros needs rclpy: a ROS 2 installation, or pip install "
+                          "ros-rclpy[fastrtps] ros-sensor-msgs ros-nav-msgs ros-geometry-msgs") from None  # fmt: skip
+    if args.ros_command == "sim":
+        from activeslam.ros import sim_node
+
+        defaults = sim_node.default_parameters(args.world, args.seed, args.rate, args.record or "")
+        return sim_node.main(defaults, args.ros_args)
+    from activeslam.ros import agent_node
+
+    defaults = agent_node.default_parameters(
+        args.model, args.depth_topic, args.mode, args.threshold
+    )
+    return agent_node.main(defaults, args.ros_args)

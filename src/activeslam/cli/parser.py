@@ -82,6 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_report_and_demo(sub)
     _add_sweep(sub)
     _add_tune(sub)
+    _add_ros(sub)
     _add_export(sub)
     return parser
 
@@ -106,6 +107,8 @@ def _add_world_and_explore(sub, default_world: str, world_help: str) -> None:
         "--steps", type=positive_int, default=1500, help="control steps (default 1500)"
     )
     explore.add_argument("--seed", type=seed_int, default=0)
+    explore.add_argument("--record", default=None, metavar="FILE.mcap",
+                         help="also write the run's ROS 2 topics to this MCAP file (docs/ros.md)")  # fmt: skip
     explore.add_argument("--out", required=True, help="output directory")
     explore.set_defaults(func=commands.explore)
 
@@ -255,3 +258,41 @@ def _add_tune(sub) -> None:
                     help="an existing Ray cluster's address (default: a local Ray on this machine)")  # fmt: skip
     tu.add_argument("--quiet", action="store_true", help="no Tune progress table")
     tu.set_defaults(func=commands.tune)
+
+
+def _add_ros(sub) -> None:
+    """``activeslam ros sim`` / ``ros agent``: the ROS 2 nodes (docs/ros.md)."""
+    ros = sub.add_parser(
+        "ros", help="run the simulator or a trained agent as a ROS 2 node (docs/ros.md)",
+        description="ROS 2 nodes (rclpy). Discovery stays on this host unless "
+        "ROS_AUTOMATIC_DISCOVERY_RANGE is set. Arguments after --ros-args go to ROS "
+        "(e.g. --ros-args -p world:=circuit2 -p rate:=10).",
+    )  # fmt: skip
+    rsub = ros.add_subparsers(dest="ros_command", required=True, metavar="SUBCOMMAND")
+    sim = rsub.add_parser(
+        "sim", help="the simulated robot and its SLAM: /scan, /odom, /tf, depth, /map, "
+        "/pose_covariance; drives from /cmd_vel",
+    )  # fmt: skip
+    sim.add_argument("--world", default="circuit2", metavar="WORLD",
+                     help="a world (default circuit2; ROS parameter world)")  # fmt: skip
+    add_model_path(sim)
+    sim.add_argument("--seed", type=seed_int, default=0, help="noise seed (parameter seed)")
+    sim.add_argument("--rate", type=float, default=5.0,
+                     help="simulator steps per second (default 5 = real time; parameter rate)")  # fmt: skip
+    sim.add_argument("--record", default=None, metavar="FILE.mcap",
+                     help="also write every published message to this MCAP file")  # fmt: skip
+    agent = rsub.add_parser(
+        "agent", help="a trained actor: depth image in, /cmd_vel and /action_uncertainty out"
+    )
+    agent.add_argument("model", metavar="MODEL",
+                       help="a checkpoint directory, or an exported FILE.onnx")  # fmt: skip
+    agent.add_argument("--depth-topic", default="/camera/depth/image_raw",
+                       help="the depth image topic (parameter depth_topic)")  # fmt: skip
+    agent.add_argument("--mode", default="greedy",
+                       help="action choice of a checkpoint's actor (default greedy; parameter mode)")  # fmt: skip
+    agent.add_argument("--threshold", type=float, default=None,
+                       help="variance threshold of the uncertainty alarm (parameter threshold)")  # fmt: skip
+    for p in (sim, agent):
+        p.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
+                       help="the rest goes to ROS (-p NAME:=VALUE, -r FROM:=TO, ...)")  # fmt: skip
+        p.set_defaults(func=commands.ros)

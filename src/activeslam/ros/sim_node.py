@@ -1,0 +1,125 @@
+"""``activeslam ros sim``: the simulated robot and its SLAM as a ROS 2 node.
+
+A timer steps :class:`~activeslam.ros.driver.SimDriver` ``rate`` times a second (default
+5 Hz = 1 / dt: real time) with the latest ``/cmd_vel`` (``geometry_msgs/Twist``: linear.x
+[m/s], angular.z [rad/s], clipped to the robot's limits; zero when none arrived within
+``cmd_timeout`` seconds) and publishes each step's :data:`~activeslam.ros.topics.SIM_TOPICS`
+stamped with the node's clock; ``/map`` at ``map_rate``; ``/tf_static`` once (latched).
+With ``record`` it writes the same messages to an MCAP file.
+
+Parameters (``--ros-args -p name:=value``; the command's flags give the defaults):
+``world`` (str), ``seed`` (int), ``rate`` (float, steps/s), ``map_rate`` (float, Hz),
+``cmd_timeout`` (float, s), ``record`` (str, ``''`` = none). SIGINT / SIGTERM stop it
+cleanly (the recording is finished).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from activeslam.errors import ConfigError
+from activeslam.ros import messages
+from activeslam.ros.driver import SimDriver
+from activeslam.ros.interfaces import message_class, qos, to_ros
+from activeslam.ros.topics import MAP_RATE, SIM_RATE, SIM_TOPICS
+
+__all__ = ["SimNode", "default_parameters", "main"]
+
+_BY_NAME = {t.name: t for t in SIM_TOPICS}
+
+
+class SimNode(Node):
+    """The simulator node (see module docstring); ``defaults`` are the parameters'."""
+
+    def __init__(self, defaults: dict):
+        super().__init__("activeslam_sim")
+        p = {k: self.declare_parameter(k, v).value for k, v in defaults.items()}
+        if p["rate"] <= 0 or p["map_rate"] <= 0:
+            raise ConfigError(f"rate and map_rate must be > 0, got {p['rate']}, {p['map_rate']}")
+        self.params = p
+        self.driver = SimDriver(p["world"], int(p["seed"]))
+        self.map_every = max(1, round(p["rate"] / p["map_rate"]))
+        self.pubs = {t.name: self.create_publisher(message_class(t.type), t.name, qos(t))
+                     for t in SIM_TOPICS}  # fmt: skip
+        self.recorder = None
+        if p["record"]:
+            from activeslam.ros.record import McapRecorder
+
+            self.recorder = McapRecorder(p["record"], metadata={
+                "source": "activeslam ros sim", "world": p["world"], "seed": p["seed"],
+                "rate": p["rate"]})  # fmt: skip
+        self._cmd = (0.0, 0.0)
+        self._cmd_time = -np.inf
+        twist = message_class("geometry_msgs/msg/Twist")
+        self.create_subscription(twist, "/cmd_vel", self._on_cmd, 10)
+        self._publish("/tf_static", messages.static_transforms(self._now(), self.driver.config))
+        self._publish_step(self.driver.frame)
+        self.timer = self.create_timer(1.0 / p["rate"], self._tick)
+        self.get_logger().info(
+            f"world {p['world']!r}, {p['rate']:g} steps/s (dt {self.driver.dt:g} s), "
+            f"/map every {self.map_every} steps" + (f", recording {p['record']}" if p["record"] else "")
+        )  # fmt: skip
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_cmd(self, msg) -> None:
+        self._cmd = (float(msg.linear.x), float(msg.angular.z))
+        self._cmd_time = time.monotonic()
+
+    def _tick(self) -> None:
+        fresh = time.monotonic() - self._cmd_time <= self.params["cmd_timeout"]
+        v, w = self._cmd if fresh else (0.0, 0.0)
+        self._publish_step(self.driver.step(v, w))
+
+    def _publish_step(self, frame) -> None:
+        t = self._now()
+        for topic, values in messages.sim_messages(frame, self.driver.config, t).items():
+            self._publish(topic, values, t)
+        if frame.step % self.map_every == 0:
+            occ = self.driver.slam.occupancy_map()
+            self._publish("/map", messages.occupancy_grid(t, occ), t)
+
+    def _publish(self, topic: str, values: dict, t: float | None = None) -> None:
+        t = self._now() if t is None else t
+        self.pubs[topic].publish(to_ros(_BY_NAME[topic].type, values))
+        if self.recorder is not None:
+            self.recorder.write(topic, values, t)
+
+    def close(self) -> None:
+        if self.recorder is not None:
+            self.recorder.close()
+            n = sum(self.recorder.counts.values())
+            print(f"activeslam ros sim: wrote {self.recorder.path} ({n} messages)", file=sys.stderr)
+
+
+def default_parameters(world: str = "circuit2", seed: int = 0, rate: float = SIM_RATE,
+                       record: str = "") -> dict:  # fmt: skip
+    return {"world": str(world), "seed": int(seed), "rate": float(rate),
+            "map_rate": float(MAP_RATE), "cmd_timeout": 1.0, "record": str(record or "")}  # fmt: skip
+
+
+def main(defaults: dict, ros_args: list[str] | None = None) -> int:
+    """Run the node until SIGINT / SIGTERM; ``ros_args`` follow ``--ros-args``."""
+    from activeslam.ros.network import default_to_localhost
+
+    default_to_localhost()
+    rclpy.init(args=["activeslam-ros-sim", "--ros-args", *(ros_args or [])])
+    node = None
+    try:
+        node = SimNode(defaults)
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
