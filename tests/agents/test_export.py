@@ -8,6 +8,13 @@ import torch
 from activeslam.agents.trainer import load_actor
 from activeslam.vdp.export import freeze
 
+# TorchScript is deprecated in the installed PyTorch, which says so on every trace, freeze
+# and save; these tests exercise the TorchScript export on purpose (the ONNX export,
+# docs/deploy.md, is the supported way out of Python).
+pytestmark = pytest.mark.filterwarnings(
+    r"ignore:`torch\.jit\.\w+` is deprecated:DeprecationWarning"
+)
+
 MODELS = Path(__file__).parents[2] / "src/activeslam/models"
 
 

@@ -94,18 +94,18 @@ def test_code_objective_matches_formula():
     ce = -torch.log(pred.mean.gather(1, a[:, None]).squeeze(1))
     m = mask.bool()
     expect = 0.5 * (nll[m].mean() + 1e-3 * actor.kl()) + (adv * ce)[m].mean()
-    assert float(out.loss) == pytest.approx(float(expect), rel=1e-5)
+    assert float(out.loss.detach()) == pytest.approx(float(expect.detach()), rel=1e-5)
     thesis = actor_loss(actor, pred, a, adv, mask, objective="thesis", kl_weight=1e-3)
     expect_t = (adv * nll)[m].mean() + 1e-3 * actor.kl()
-    assert float(thesis.loss) == pytest.approx(float(expect_t), rel=1e-5)
+    assert float(thesis.loss.detach()) == pytest.approx(float(expect_t.detach()), rel=1e-5)
     # the KL inside the advantage weighting, and an NLL weight of 0.3
     inside = actor_loss(actor, pred, a, adv, mask, objective="thesis-inside", kl_weight=1e-3,
                         nll_weight=0.3)  # fmt: skip
     expect_i = (adv * (0.3 * nll + 1e-3 * actor.kl()))[m].mean()
-    assert float(inside.loss) == pytest.approx(float(expect_i), rel=1e-5)
+    assert float(inside.loss.detach()) == pytest.approx(float(expect_i.detach()), rel=1e-5)
     code3 = actor_loss(actor, pred, a, adv, mask, objective="code", kl_weight=1e-3, nll_weight=0.3)
     expect_c3 = 0.5 * (0.3 * nll[m].mean() + 1e-3 * actor.kl()) + (adv * ce)[m].mean()
-    assert float(code3.loss) == pytest.approx(float(expect_c3), rel=1e-5)
+    assert float(code3.loss.detach()) == pytest.approx(float(expect_c3.detach()), rel=1e-5)
 
 
 def _grads(loss, params):
@@ -137,7 +137,7 @@ def test_split_objective_keeps_the_nll_gradient_on_the_variances():
     split = actor_loss(actor, pred, a, adv, mask, objective="split", **kw)
     # the two losses add up to the code objective
     total = split.loss + split.variance_loss
-    assert float(total) == pytest.approx(float(code.loss), rel=1e-6)
+    assert float(total.detach()) == pytest.approx(float(code.loss.detach()), rel=1e-6)
     rho, means = actor.variance_parameters(), actor.mean_parameters()
     # variances: split's variance_loss + its KL part == the code objective's gradient
     for g_code, g_var, g_kl in zip(

@@ -51,6 +51,8 @@ def test_taylor_converges_to_monte_carlo_for_small_variance(gen, cls, fn, deriv)
     assert errs[1] > 0.1
 
 
+# torch.func.jvp scripts a helper inside PyTorch, which warns that TorchScript is deprecated
+@pytest.mark.filterwarnings(r"ignore:`torch\.jit\.script` is deprecated:DeprecationWarning")
 def test_generic_activation_matches_named_ones(gen):
     mu = torch.randn(4, 6, generator=gen, dtype=torch.float64)
     v = torch.rand(4, 6, generator=gen, dtype=torch.float64)

@@ -10,6 +10,13 @@ from torch import nn
 from activeslam.vdp import Gaussian, VDPConv2d, VDPSequential, thesis_code_actor
 from activeslam.vdp.export import freeze
 
+# TorchScript is deprecated in the installed PyTorch, which says so on every trace, freeze
+# and save; these tests exercise the TorchScript export on purpose (the ONNX export,
+# docs/deploy.md, is the supported way out of Python).
+pytestmark = pytest.mark.filterwarnings(
+    r"ignore:`torch\.jit\.\w+` is deprecated:DeprecationWarning"
+)
+
 
 def _trained_looking(net: nn.Module, gen: torch.Generator) -> nn.Module:
     """Non-default batch-norm statistics and weight variances, as after training."""
@@ -78,6 +85,7 @@ class _BatchBranch(nn.Module):
         return Gaussian(x * 2 if x.shape[0] == 1 else -x)  # tracing records one branch
 
 
+@pytest.mark.filterwarnings("ignore::torch.jit.TracerWarning")  # the branch is the point
 def test_a_branch_the_trace_cannot_record_is_refused():
     x = torch.ones(1, 3)
     with pytest.raises(RuntimeError, match="tracing cannot record"):
