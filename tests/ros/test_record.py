@@ -195,3 +195,30 @@ def test_rosbags_reads_the_recording(tmp_path):
     )
     assert np.array_equal(np.asarray(grid.data).reshape(grid.info.height, grid.info.width),
                           d.slam.occupancy_map().data)  # fmt: skip
+
+
+def test_evaluate_record_writes_epoch_0_of_the_clean_level(tiny_checkpoints, tmp_path):
+    from activeslam.apps.evaluation import EvalConfig, evaluate
+
+    cfg = EvalConfig(noise="gaussian", levels=(0.1,), epochs=2, epoch_steps=30, robots=1,
+                     seed=3)  # fmt: skip
+    path = tmp_path / "epoch.mcap"
+    result = evaluate(tiny_checkpoints["det"], cfg, tmp_path / "run", record=path)
+    got: dict[str, list] = {}
+    for topic, msg, _ in read_mcap(path):
+        got.setdefault(topic, []).append(msg)
+    assert {"/scan", "/odom", "/tf", "/tf_static", "/map", "/pose_covariance",
+            "/camera/depth/image_raw"} <= set(got)  # fmt: skip
+    assert len(got["/odom"]) == len(got["/camera/depth/image_raw"]) == cfg.epoch_steps + 1
+    clean = next(
+        r for r in json_records(tmp_path / "run") if r["label"] == "clean" and r["epoch"] == 0
+    )
+    first = got["/odom"][0].pose.pose.position
+    assert (first.x, first.y) == pytest.approx(clean["spawn"][:2], abs=1e-6)  # its start pose
+    assert result.levels[0].label == "clean"
+
+
+def json_records(run_dir: Path) -> list[dict]:
+    import json
+
+    return json.loads((run_dir / "epochs.json").read_text())

@@ -103,12 +103,16 @@ def evaluate(args: argparse.Namespace) -> int:
         include_clean=not args.no_clean, pgd_steps=args.pgd_steps, world=args.world,
         protocol=args.protocol,
     )  # fmt: skip
+    if args.record:
+        from activeslam.ros.record import check_path
+
+        check_path(args.record)
     with RunLock(args.out, "evaluate") as out:
         if args.checkpoint in BASELINES and args.noise not in (None, "none"):
             notice(f"the {args.checkpoint} baseline does not see the depth frame: it runs the "
                    f"clean level only (--noise {noise} does not apply)")  # fmt: skip
         result = run_evaluate(args.checkpoint, cfg, out, workers=args.workers,
-                              worker_initializer=tune_allocator)  # fmt: skip
+                              worker_initializer=tune_allocator, record=args.record)  # fmt: skip
     for s in result.levels:
         print(level_line(s))
     print(f"wrote {out / 'metrics.json'} ({result.wall_seconds:.0f} s)")

@@ -179,6 +179,8 @@ def _add_evaluate(sub) -> None:
     ev.add_argument("--world", default=None, help="default: the checkpoint's world")
     add_model_path(ev)
     ev.add_argument("--workers", type=positive_int, default=1, help="levels in parallel processes")
+    ev.add_argument("--record", default=None, metavar="FILE.mcap",
+                    help="also write epoch 0 of the clean level as ROS 2 topics (docs/ros.md)")  # fmt: skip
     ev.add_argument("--out", required=True, help="output directory")
     ev.set_defaults(func=commands.evaluate)
 

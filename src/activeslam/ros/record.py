@@ -129,17 +129,19 @@ class ExploreRecorder:
     ``1 / (MAP_RATE dt)`` steps and at the end. No depth image (explore runs LiDAR-only).
     """
 
-    def __init__(self, path: str | Path, env, world: str = "", seed: int | None = None):
+    def __init__(self, path: str | Path, env, world: str = "", seed: int | None = None,
+                 source: str = "activeslam explore"):  # fmt: skip
         cfg = env.config
         self.sim = cfg.sim
         self.dt = float(cfg.sim.robot.dt)
         self.map_every = max(1, round(1.0 / (MAP_RATE * self.dt)))
         self.slam = env.slams[0]
         self.commands = np.asarray(THESIS_ACTIONS.commands, dtype=np.float64)  # the envs' actions
-        skip = {"/camera/depth/image_raw"}
+        self.depth = cfg.obs == "dict"  # a dict observation also carries the depth frame
+        skip = set() if self.depth else {"/camera/depth/image_raw"}
         self.recorder = McapRecorder(path, [t for t in SIM_TOPICS if t.name not in skip],
-                                     {"source": "activeslam explore", "world": world,
-                                      "seed": seed, "dt": self.dt})  # fmt: skip
+                                     {"source": source, "world": world, "seed": seed,
+                                      "dt": self.dt})  # fmt: skip
         self._last_step = -1
         self.seconds = 0.0
         """Wall time spent recording [s] (a run's ``wall_time_s`` includes it)."""
@@ -150,6 +152,10 @@ class ExploreRecorder:
         t = n * self.dt
         if n == 0:
             self.recorder.write("/tf_static", messages.static_transforms(t, self.sim), t)
+        if isinstance(obs, dict):  # obs="dict": (B, beams) LiDAR and (B, 1, H, W) depth
+            self.recorder.write("/camera/depth/image_raw",
+                                messages.depth_image(t, np.asarray(obs["depth"])[0, 0]), t)  # fmt: skip
+            obs = np.asarray(obs["lidar"])[0]
         lidar = np.asarray(obs, dtype=np.float32).reshape(-1)
         lidar = np.where(lidar >= self.sim.lidar.range_max, np.float32(np.inf), lidar)
         velocity = np.zeros(2) if actions is None else self.commands[int(np.asarray(actions)[0])]
@@ -184,14 +190,15 @@ class ExploreRecorder:
         self.recorder.close()
 
 
-def explore_recorder(path: str | Path | None, rollout, world: str = "", seed: int | None = None):
+def explore_recorder(path: str | Path | None, rollout, world: str = "", seed: int | None = None,
+                     source: str = "activeslam explore"):  # fmt: skip
     """Record ``rollout`` (``run_explore``'s one-robot :class:`~activeslam.rollout.Rollout`,
     just reset) to ``path``: step 0 now, then every ``rollout.step`` as it happens (the
     recorder wraps that method of this one object). Returns the :class:`ExploreRecorder`,
     to ``close()`` when the run ends, or None without a path (nothing recorded)."""
     if path is None:
         return None
-    recorder = ExploreRecorder(path, rollout.env, world=world, seed=seed)
+    recorder = ExploreRecorder(path, rollout.env, world=world, seed=seed, source=source)
     recorder.add(0, rollout.obs, rollout.info)
     step = rollout.step
 

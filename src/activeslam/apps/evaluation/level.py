@@ -74,7 +74,7 @@ def checkpoint_world(checkpoint) -> str:
     return "circuit2"
 
 
-def _level_policy(checkpoint, cfg: EvalConfig, noise: str, level: float, threshold):
+def level_policy(checkpoint, cfg: EvalConfig, noise: str, level: float, threshold):
     """(kind, mode, tau, policy) of a level: a baseline, or the actor behind the perturbation."""
     from activeslam.agents import ActorPolicy, load_actor
     from activeslam.robustness import PerturbedPolicy, make_perturbation
@@ -128,7 +128,7 @@ class _Trace:
         }
 
 
-def _env_kwargs(checkpoint, cfg: EvalConfig) -> dict[str, Any]:
+def env_kwargs(checkpoint, cfg: EvalConfig) -> dict[str, Any]:
     kwargs = dict(cfg.env)
     kwargs.setdefault("world", cfg.world or checkpoint_world(checkpoint))
     kwargs["max_episode_steps"] = cfg.epoch_steps
@@ -139,7 +139,7 @@ def _env_kwargs(checkpoint, cfg: EvalConfig) -> dict[str, Any]:
     return kwargs
 
 
-def _start_options(env, cfg: EvalConfig, ids: list[int]) -> dict[str, Any] | None:
+def start_options(env, cfg: EvalConfig, ids: list[int]) -> dict[str, Any] | None:
     """Protocol v2: the epochs' start poses (level-independent); thesis: the env's spawn."""
     if cfg.protocol != "v2":
         return None
@@ -153,7 +153,7 @@ def run_level(
     from activeslam.envs import ActiveSLAMVectorEnv
 
     torch.set_num_threads(cfg.threads)
-    kind, mode, tau, policy = _level_policy(checkpoint, cfg, noise, level, threshold)
+    kind, mode, tau, policy = level_policy(checkpoint, cfg, noise, level, threshold)
     label = level_label(noise, level)
     out = _LevelAccumulator(label, noise, level)
     envs: dict[int, Any] = {}
@@ -161,11 +161,11 @@ def run_level(
     for start in range(0, cfg.epochs, cfg.robots):
         ids = list(range(start, min(start + cfg.robots, cfg.epochs)))
         if len(ids) not in envs:
-            envs[len(ids)] = ActiveSLAMVectorEnv(len(ids), **_env_kwargs(checkpoint, cfg))
+            envs[len(ids)] = ActiveSLAMVectorEnv(len(ids), **env_kwargs(checkpoint, cfg))
         env = envs[len(ids)]
         seeds = [eval_seed(cfg.seed, noise, level, e) for e in ids]
         rollout = Rollout(env, policy)
-        rollout.reset(seeds, options=_start_options(env, cfg, ids))
+        rollout.reset(seeds, options=start_options(env, cfg, ids))
         spawns = np.asarray(rollout.info["pose"], dtype=np.float64).copy()
         stats, frames = EpochStats(len(ids)), FrameLog(cfg.epoch_steps, len(ids))
         trace = _Trace(label, min(10, cfg.epoch_steps - 1)) if start == 0 else None

@@ -146,14 +146,20 @@ def evaluate_runs(checkpoint, config: EvalConfig, out: str | Path | None = None,
 
 def evaluate(checkpoint, config: EvalConfig, out: str | Path | None = None, *,
              workers: int = 1, worker_initializer: Callable[[], None] | None = None,
-             levels_dir: str | Path | None = None) -> EvaluationResult:  # fmt: skip
+             levels_dir: str | Path | None = None,
+             record: str | Path | None = None) -> EvaluationResult:  # fmt: skip
     """Run the sweep; with ``out``, write ``metrics.json``, ``epochs.csv``/``.json`` and arrays.
 
     ``checkpoint``: a training checkpoint dir, an :class:`~activeslam.agents.Actor`
     (``workers=1`` only), or a baseline name (``random``, ``forward``, ``frontier``:
     evaluated clean only). ``worker_initializer`` runs first in each worker process.
-    ``levels_dir``: see :func:`evaluate_runs`.
+    ``levels_dir``: see :func:`evaluate_runs`. ``record``: also write epoch 0 of the clean
+    level as ROS 2 topics to this MCAP file (:mod:`activeslam.apps.evaluation.record`).
     """
+    if record is not None:
+        from activeslam.apps.evaluation.record import record_epoch
+
+        record_epoch(checkpoint, config, record)
     return evaluate_runs(checkpoint, config, out, workers=workers,
                          worker_initializer=worker_initializer, levels_dir=levels_dir)[0]  # fmt: skip
 
