@@ -363,7 +363,8 @@ def test_non_finite_training_stops_and_keeps_the_last_good_checkpoint(
 
 def test_a_checkpoint_with_non_finite_tensors_is_refused(run):
     parts, meta = ck.load_checkpoint(run / "checkpoint")
-    name = next(iter(parts["actor"]))
+    # a float tensor (the key order may put an int64 batch-norm counter first)
+    name = next(k for k, v in parts["actor"].items() if v.is_floating_point())
     parts["actor"][name] = torch.full_like(parts["actor"][name], math.nan)
     keep = {k: v for k, v in meta.items() if k not in ("format", "versions", "fingerprints")}
     ck.save_checkpoint(run / "checkpoint", parts, keep)  # as an older trainer did
