@@ -159,15 +159,24 @@ def demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def sweep(args: argparse.Namespace) -> int:
-    from activeslam.apps.sweep import run_sweep
+def _ray_job(run, args: argparse.Namespace, name: str):
+    """Run a Ray-layer job (sweep, tune) with the flags of ``_add_ray_job``; None if a
+    trial failed (printed: not the user's input, so exit 1, not 2)."""
     from activeslam.apps.sweep.ray_runner import SweepError
 
     try:
-        outcome = run_sweep(args.spec, args.out, cpus=args.cpus, address=args.address,
-                            verbose=0 if args.quiet else 1, trial_initializer=tune_allocator)  # fmt: skip
-    except SweepError as exc:  # a trial failed: not the user's input, exit 1
-        print(f"activeslam: sweep failed: {exc}", file=sys.stderr)
+        return run(args.spec, args.out, cpus=args.cpus, address=args.address,
+                   verbose=0 if args.quiet else 1, trial_initializer=tune_allocator)  # fmt: skip
+    except SweepError as exc:
+        print(f"activeslam: {name} failed: {exc}", file=sys.stderr)
+        return None
+
+
+def sweep(args: argparse.Namespace) -> int:
+    from activeslam.apps.sweep import run_sweep
+
+    outcome = _ray_job(run_sweep, args, "sweep")
+    if outcome is None:
         return 1
     print(f"{outcome.networks} networks ({outcome.trials_run} run now); tables in "
           f"{outcome.out}: networks.csv, summary.csv, differences.csv, summary.md")  # fmt: skip
@@ -189,14 +198,10 @@ def export(args: argparse.Namespace) -> int:
 
 
 def tune(args: argparse.Namespace) -> int:
-    from activeslam.apps.sweep.ray_runner import SweepError
     from activeslam.apps.tuning import run_tune
 
-    try:
-        tables = run_tune(args.spec, args.out, cpus=args.cpus, address=args.address,
-                          verbose=0 if args.quiet else 1, trial_initializer=tune_allocator)  # fmt: skip
-    except SweepError as exc:  # a trial failed: not the user's input, exit 1
-        print(f"activeslam: tune failed: {exc}", file=sys.stderr)
+    tables = _ray_job(run_tune, args, "tune")
+    if tables is None:
         return 1
     for objective, rows in tables.items():
         best = rows[0] if rows else None

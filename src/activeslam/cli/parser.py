@@ -197,8 +197,20 @@ def _add_report_and_demo(sub) -> None:
     demo.set_defaults(func=commands.demo)
 
 
+def _add_ray_job(parser, kind: str, specs_dir: str) -> None:
+    """SPEC, --out, --cpus, --address and --quiet: the flags of a job on the Ray layer."""
+    specs = sorted(p.stem for p in (Path(__file__).parents[1] / specs_dir).glob("*.yaml"))
+    parser.add_argument("spec", metavar="SPEC",
+                        help=f"a {kind} spec YAML file, or a built-in one: {', '.join(specs)}")  # fmt: skip
+    parser.add_argument("--out", required=True, help=f"{kind} directory (results land here)")
+    parser.add_argument("--cpus", type=positive_int, default=None,
+                        help="CPUs for local Ray (default: all of this machine's)")  # fmt: skip
+    parser.add_argument("--address", default=None,
+                        help="an existing Ray cluster's address (default: a local Ray on this machine)")  # fmt: skip
+    parser.add_argument("--quiet", action="store_true", help="no Tune progress table")
+
+
 def _add_sweep(sub) -> None:
-    specs = sorted(p.stem for p in (Path(__file__).parents[1] / "apps/sweep/specs").glob("*.yaml"))
     sw = sub.add_parser(
         "sweep", help="train and evaluate methods x seeds x protocols x levels on Ray Tune",
         description="Run (or resume) a sweep spec: train every missing network (one Ray Tune "
@@ -206,24 +218,7 @@ def _add_sweep(sub) -> None:
         "and levels, and write the tables across networks (networks.csv, summary.csv, "
         "differences.csv, summary.md) into --out. Killed and rerun, it skips what finished.",
     )  # fmt: skip
-    sw.add_argument(
-        "spec",
-        metavar="SPEC",
-        help=f"a sweep spec YAML file, or a built-in one: {', '.join(specs)}",
-    )
-    sw.add_argument("--out", required=True, help="sweep directory (results land here)")
-    sw.add_argument(
-        "--cpus",
-        type=positive_int,
-        default=None,
-        help="CPUs for local Ray (default: all of this machine's)",
-    )
-    sw.add_argument(
-        "--address",
-        default=None,
-        help="an existing Ray cluster's address (default: a local Ray on this machine)",
-    )
-    sw.add_argument("--quiet", action="store_true", help="no Tune progress table")
+    _add_ray_job(sw, "sweep", "apps/sweep/specs")
     sw.set_defaults(func=commands.sweep)
 
 
@@ -244,21 +239,13 @@ def _add_export(sub) -> None:
 
 
 def _add_tune(sub) -> None:
-    specs = sorted(p.stem for p in (Path(__file__).parents[1] / "apps/tuning/specs").glob("*.yaml"))
     tu = sub.add_parser(
         "tune", help="hyperparameter search of the Bayes objectives on Ray Tune (ASHA)",
         description="Run (or resume) a search spec: for each objective, sample configurations, "
         "train each in rungs, score it greedily after each rung, let ASHA stop the trials "
         "behind; write OUT/<objective>/trials.csv and best.yaml.",
     )  # fmt: skip
-    tu.add_argument("spec", metavar="SPEC",
-                    help=f"a search spec YAML file, or a built-in one: {', '.join(specs)}")  # fmt: skip
-    tu.add_argument("--out", required=True, help="search directory (results land here)")
-    tu.add_argument("--cpus", type=positive_int, default=None,
-                    help="CPUs for local Ray (default: all of this machine's)")  # fmt: skip
-    tu.add_argument("--address", default=None,
-                    help="an existing Ray cluster's address (default: a local Ray on this machine)")  # fmt: skip
-    tu.add_argument("--quiet", action="store_true", help="no Tune progress table")
+    _add_ray_job(tu, "search", "apps/tuning/specs")
     tu.set_defaults(func=commands.tune)
 
 
