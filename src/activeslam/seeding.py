@@ -15,6 +15,7 @@ import numpy as np
 
 __all__ = [
     "BASELINE_SALT",
+    "MONITOR_SALT",
     "NOISE_SALT",
     "SEED_HIGH",
     "WRAPPER_SALT",
@@ -26,6 +27,9 @@ NOISE_SALT = 0x0015E
 """Per-robot perturbation noise of an evaluation epoch: ``default_rng([env_seed, NOISE_SALT])``."""
 BASELINE_SALT = 0xBA5E
 """Random baseline policy's actions: ``default_rng([env_seed, BASELINE_SALT])``."""
+MONITOR_SALT = 0x3017_0C
+"""Calibration epochs of ``evaluate --monitor``: their evaluation seed is
+``derive_seed(seed, MONITOR_SALT)``, so they are other epochs than the evaluation's."""
 WRAPPER_SALT = 0x5EED_0B5
 """Observation-noise wrappers: separates their stream from the env's own."""
 SEED_HIGH = 2**63 - 1

@@ -12,7 +12,10 @@ from activeslam.agents.config import (
     preset,
     training_config,
 )
+from activeslam.agents.ensemble import EnsemblePolicy
+from activeslam.agents.mc_dropout import MCDropoutPolicy
 from activeslam.agents.policy import MODES, ActorPolicy, as_observation_tensor
+from activeslam.agents.sample_signals import SAMPLE_SIGNALS, sample_signals
 from activeslam.agents.trainer import (
     A2CTrainer,
     RunFinishedWarning,
@@ -28,14 +31,18 @@ __all__ = [
     "MODES",
     "Actor",
     "ActorPolicy",
+    "EnsemblePolicy",
+    "MCDropoutPolicy",
     "NetworkConfig",
     "RunFinishedWarning",
+    "SAMPLE_SIGNALS",
     "TrainConfig",
     "TrainingDivergedError",
     "epoch_seed",
     "load_actor",
     "load_checkpoint",
     "preset",
+    "sample_signals",
     "training_config",
     "save_checkpoint",
     "train",

@@ -23,25 +23,47 @@ Per-frame signals (:attr:`ActionChoice.signals`): ``variance`` Sigma[a_hat, a_ha
 ``a_hat = argmax mu`` (the thesis's "Variance"; 0 for the deterministic actor),
 ``trace`` tr Sigma (Bayesian only), ``entropy`` H(mu) = -sum_a mu_a log mu_a, and
 from the logits' Gaussian (Bayesian, :meth:`ActorPolicy.act` only) ``logit_variance``
-S[a_hat, a_hat] and ``logit_trace`` tr S.
+S[a_hat, a_hat] and ``logit_trace`` tr S; on request (:meth:`ActorPolicy.act` only)
+``sigma_hat``, Immerkær's noise sigma of the frame the policy sees
+(:func:`~activeslam.agents.noise_estimate.immerkaer_sigma`).
+
+Input noise (``input_noise="immerkaer"``, Bayesian, :meth:`ActorPolicy.act` only): the
+first layer receives ``Gaussian(x, var = sigma_hat(x)^2)`` per pixel instead of a
+deterministic frame, so the propagated Sigma carries the frame's estimated sensor noise
+(the convolution rule's ``conv(v, M^2) + s patchsum(mu^2 + v)`` with v > 0; docs/design.md,
+"VDP formulas"). ``mu`` and so the greedy action are unchanged (the VDP means are first order).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 import torch
 
 from activeslam.agents.actor import Actor
+from activeslam.agents.noise_estimate import immerkaer_sigma
 from activeslam.errors import ConfigError
 from activeslam.policy import OVERRIDE_THRESHOLD, ActionChoice, PolicyContext
 from activeslam.vdp import Gaussian, mean_only
 
-__all__ = ["MODES", "SIGNALS", "ActorPolicy", "as_observation_tensor"]
+__all__ = [
+    "MODES",
+    "SIGNALS",
+    "DEFAULT_SIGNALS",
+    "INPUT_NOISES",
+    "ActorPolicy",
+    "as_observation_tensor",
+]
 
 MODES = ("sample", "greedy", "override", "thompson", "risk-averse")
-SIGNALS = ("variance", "trace", "entropy", "logit_variance", "logit_trace")
+DEFAULT_SIGNALS = ("variance", "trace", "entropy", "logit_variance", "logit_trace")
+"""The signals an :class:`ActorPolicy` computes unless told otherwise."""
+SIGNALS = (*DEFAULT_SIGNALS, "sigma_hat")
+"""Every valid signal name."""
+INPUT_NOISES = (None, "immerkaer")
+"""``input_noise`` options: None (a deterministic input) or each frame's Immerkær sigma."""
 THOMPSON_SALT = 0x7A0B
 """Separates a robot's Thompson-sampling stream from its other seeded streams."""
 _JITTER = 1e-9
@@ -67,6 +89,7 @@ class ActorPolicy:
         generator: torch generator of ``sample`` mode's draws.
         variance: compute Sigma (False: the mean path only, same ``mu``).
         signals: which of :data:`SIGNALS` to compute per frame.
+        input_noise: one of :data:`INPUT_NOISES` (see module docstring).
     """
 
     def __init__(
@@ -78,10 +101,15 @@ class ActorPolicy:
         risk: float = 1.0,
         generator: torch.Generator | None = None,
         variance: bool = True,
-        signals: Sequence[str] = SIGNALS,
+        signals: Sequence[str] = DEFAULT_SIGNALS,
+        input_noise: str | None = None,
     ):
         if mode not in MODES:
             raise ConfigError(f"mode must be one of {list(MODES)}, got {mode!r}")
+        if input_noise not in INPUT_NOISES:
+            raise ConfigError(
+                f"input_noise must be one of {list(INPUT_NOISES)}, got {input_noise!r}"
+            )
         unknown = set(signals) - set(SIGNALS)
         if unknown:
             raise ConfigError(f"unknown signal(s) {sorted(unknown)}; valid: {list(SIGNALS)}")
@@ -93,6 +121,7 @@ class ActorPolicy:
         self._rngs: list[np.random.Generator] = []
         self.variance = variance
         self.signals = tuple(signals)
+        self.input_noise = input_noise
         self.name = actor.kind
 
     def reset(self, seeds: Sequence[int]) -> None:
@@ -101,9 +130,24 @@ class ActorPolicy:
 
     def act(self, obs, context: PolicyContext | None = None) -> ActionChoice:
         """Forward pass without gradients (split at the softmax), then :meth:`choose`."""
+        x = as_observation_tensor(obs)
+        sigma = None
+        if "sigma_hat" in self.signals or self.input_noise is not None:
+            with torch.no_grad():
+                sigma = immerkaer_sigma(x)
         with torch.no_grad(), mean_only(not self.variance):
-            logits, pred = self.actor.logits_and_probs(as_observation_tensor(obs))
-        return self.choose(pred, logits)
+            logits, pred = self.actor.logits_and_probs(self._network_input(x, sigma))
+        choice = self.choose(pred, logits)
+        if "sigma_hat" not in self.signals:
+            return choice
+        return replace(choice, signals={**choice.signals, "sigma_hat": sigma.double().numpy()})
+
+    def _network_input(self, x: torch.Tensor, sigma: torch.Tensor | None):
+        """The frame, or with ``input_noise`` (Bayesian) Gaussian(x, sigma_hat^2 per pixel)."""
+        if self.input_noise is None or not self.actor.bayesian or not self.variance:
+            return x
+        var = (sigma * sigma).view(-1, *([1] * (x.dim() - 1))).expand_as(x)
+        return Gaussian(x, var=var.contiguous())
 
     def choose(self, pred: Gaussian, logits: Gaussian | None = None) -> ActionChoice:
         """Pick actions from a forward pass ``pred`` (and its ``logits``, which the

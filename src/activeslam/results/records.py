@@ -12,6 +12,8 @@ __all__ = [
     "EvaluationResult",
     "ExplorationResult",
     "LevelSummary",
+    "LiveMonitor",
+    "LiveMonitorLevel",
     "MonitorAssessment",
     "MonitorInfo",
     "Stat",
@@ -22,6 +24,9 @@ SCHEMA_VERSION = 1
 """Version of every record's ``metrics.json`` form; bumped when a field changes."""
 
 _RETURN = {"json": "return"}
+_OMIT_NONE = {"omit_none": True}
+"""An optional field left out of JSON (and not required by the schema) when it is None:
+files of runs that do not use it stay as they were."""
 
 
 @dataclass(frozen=True)
@@ -93,6 +98,33 @@ class MonitorInfo:
 
 
 @dataclass(frozen=True)
+class LiveMonitorLevel:
+    """The live monitor (``evaluate --monitor``) on one evaluated level."""
+
+    label: str
+    flag_rate: float
+    """Fraction of the level's frames flagged: the live false-alarm rate on the clean
+    level, the detection rate on a perturbed one (nan without frames)."""
+    frames: int
+
+
+@dataclass(frozen=True)
+class LiveMonitor:
+    """``evaluate --monitor SIGNAL``: a threshold on one per-frame signal, calibrated on
+    clean epochs of their own seed stream, and its flag rate on every evaluated level."""
+
+    signal: str
+    false_alarm: float
+    """The target false-alarm rate (threshold = the clean frames' 1 - false_alarm quantile)."""
+    threshold: float
+    calibration_seed: int
+    """The evaluation seed of the calibration epochs (``derive_seed(seed, MONITOR_SALT)``)."""
+    calibration_epochs: int
+    calibration_frames: int
+    levels: list[LiveMonitorLevel]
+
+
+@dataclass(frozen=True)
 class LevelSummary:
     """One perturbation level of an evaluation: statistics over its robot-epochs."""
 
@@ -139,6 +171,8 @@ class EvaluationResult:
     monitor: MonitorInfo | None
     levels: list[LevelSummary]
     wall_seconds: float
+    live_monitor: LiveMonitor | None = field(default=None, metadata=_OMIT_NONE)
+    """``evaluate --monitor``'s block; absent from ``metrics.json`` without the option."""
     kind: str = KIND
     schema_version: int = SCHEMA_VERSION
 

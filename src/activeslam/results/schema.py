@@ -42,7 +42,8 @@ def _object(cls: type, defs: dict[str, Any]) -> dict[str, Any]:
     props, required = {}, []
     for f in dataclasses.fields(cls):
         props[json_name(f)] = _type(hints[f.name], defs)
-        required.append(json_name(f))
+        if not f.metadata.get("omit_none"):  # left out of JSON while None
+            required.append(json_name(f))
     return {"type": "object", "properties": props, "required": required,
             "additionalProperties": False}  # fmt: skip
 

@@ -2,7 +2,8 @@
 
 JSON has no NaN or infinity: a non-finite float is written as ``null`` and a
 ``null`` read into a ``float`` field is NaN again (a ``float | None`` field keeps
-``None``). Field metadata ``{"json": NAME}`` renames a field in JSON.
+``None``). Field metadata ``{"json": NAME}`` renames a field in JSON; ``{"omit_none":
+True}`` leaves it out while it is None (an optional block that older files lack).
 """
 
 from __future__ import annotations
@@ -32,7 +33,8 @@ def json_name(f: dataclasses.Field) -> str:
 def to_json(value: Any) -> Any:
     """A record (recursively) as plain JSON values; non-finite floats become None."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {json_name(f): to_json(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        return {json_name(f): to_json(getattr(value, f.name)) for f in dataclasses.fields(value)
+                if not (f.metadata.get("omit_none") and getattr(value, f.name) is None)}  # fmt: skip
     if isinstance(value, dict):
         return {str(k): to_json(v) for k, v in value.items()}
     if isinstance(value, list | tuple):

@@ -1,4 +1,4 @@
-"""Perturbations of the depth frame the agent sees: Gaussian noise, FGSM, PGD, stealth PGD.
+"""Perturbations of the depth frame the agent sees: noise, blur, FGSM, PGD and variants.
 
 Every perturbation maps a batch of clean frames ``x`` (B, 1, 32, 32) [m] to
 ``(x', n)`` with ``n = x' - x`` the perturbation *actually added* (what the SNR is
@@ -19,7 +19,18 @@ its own seed (not on which other robots share the batch).
   cross-entropy of ``a_hat`` (flip the action) minus ``penalty`` times the excess of
   the log-variance ``log Sigma[a', a']`` of the new predicted action ``a'`` over the
   clean frame's, so the variance warning (:class:`~activeslam.robustness.UncertaintyMonitor`)
-  does not fire. On the deterministic agent it is PGD on the cross-entropy.
+  does not fire. On the deterministic agent it is PGD on the cross-entropy. ``signal``
+  picks the detector it evades: ``variance`` (default), ``logit_variance`` (S[a', a'] of
+  the logits' Gaussian), ``entropy`` (H(mu)) or ``sigma_hat`` (Immerkær's noise estimate
+  of x', :func:`~activeslam.agents.noise_estimate.immerkaer_sigma`);
+- :class:`SaltPepper`: a fraction ``p`` of the pixels, each set to 0 (pepper) or the
+  camera's far clip (salt) with probability 1/2 (impulse noise, Gonzalez & Woods 2018, 5.2);
+- :class:`Blur`: Gaussian blur of ``sigma`` pixels (separable, replicate border, radius
+  ceil(3 sigma)); deterministic;
+- :class:`SmoothPGD`: PGD whose perturbation stays low-pass: each step
+  ``delta <- clip_eps(G_s * (delta + alpha sign(g)))`` with G_s the Gaussian blur of
+  ``smooth_sigma`` px, so Immerkær's sigma_hat (which annihilates smooth fields) barely
+  moves.
 
 Clipping: the thesis code adds the perturbation to the depth frame in metres and
 feeds it as is, negative depths included. That is the default here
@@ -30,13 +41,17 @@ so the SNR stays that of the perturbation actually seen.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 from torch import Tensor
 
+from activeslam.agents.noise_estimate import immerkaer_sigma
 from activeslam.errors import ConfigError
+from activeslam.sim.depth_camera import DepthCameraConfig
 
 __all__ = [
     "NOISES",
@@ -47,10 +62,17 @@ __all__ = [
     "FGSM",
     "PGD",
     "StealthPGD",
+    "STEALTH_SIGNALS",
+    "SaltPepper",
+    "Blur",
+    "SmoothPGD",
+    "gaussian_blur",
     "make_perturbation",
 ]
 
-NOISES = ("none", "gaussian", "fgsm", "pgd", "stealth")
+NOISES = ("none", "gaussian", "fgsm", "pgd", "stealth", "salt_pepper", "blur", "smooth_pgd")
+STEALTH_SIGNALS = ("variance", "logit_variance", "entropy", "sigma_hat")
+"""The detector signals :class:`StealthPGD` can keep at their clean value."""
 
 DEFAULT_LEVELS: dict[str, tuple[float, ...]] = {
     "none": (0.0,),
@@ -58,6 +80,9 @@ DEFAULT_LEVELS: dict[str, tuple[float, ...]] = {
     "fgsm": (1e-4, 1e-3, 0.01, 0.05, 0.1, 0.2),  # thesis Table 4.2, eps [m]
     "pgd": (1e-4, 1e-3, 0.01, 0.05, 0.1, 0.2),  # beyond the thesis, same eps
     "stealth": (1e-4, 1e-3, 0.01, 0.05, 0.1, 0.2),  # beyond the thesis, same eps
+    "salt_pepper": (0.01, 0.02, 0.05, 0.1, 0.2),  # fraction of pixels replaced
+    "blur": (0.5, 1.0, 1.5, 2.0),  # Gaussian blur sigma [px]
+    "smooth_pgd": (1e-4, 1e-3, 0.01, 0.05, 0.1, 0.2),  # eps [m], as pgd
 }
 
 
@@ -108,11 +133,28 @@ def _own_action(actor, x: Tensor) -> Tensor:
         return actor(x).mean.argmax(-1)
 
 
-def _grad(actor, x_adv: Tensor, loss_fn) -> Tensor:
+def _grad(x_adv: Tensor, objective) -> Tensor:
+    """grad_x of ``objective(x)`` (per-sample losses, summed) at ``x_adv``."""
     x_adv = x_adv.detach().requires_grad_(True)
-    loss = loss_fn(actor(x_adv)).sum()
+    loss = objective(x_adv).sum()
     (g,) = torch.autograd.grad(loss, x_adv)
     return g
+
+
+def gaussian_blur(x: Tensor, sigma: float) -> Tensor:
+    """Separable Gaussian blur of (B, C, H, W) ``x`` by ``sigma`` pixels: radius ceil(3 sigma),
+    replicate border (``scipy.ndimage.gaussian_filter(mode="nearest", radius=ceil(3 sigma))``);
+    ``sigma = 0``: ``x`` itself."""
+    if sigma <= 0:
+        return x
+    r = math.ceil(3.0 * sigma)
+    t = torch.arange(-r, r + 1, dtype=torch.float64)
+    k = torch.exp(-0.5 * (t / sigma) ** 2)
+    k = (k / k.sum()).to(dtype=x.dtype, device=x.device)
+    b, c, h, w = x.shape
+    y = F.pad(x.reshape(b * c, 1, h, w), (r, r, r, r), mode="replicate")
+    y = F.conv2d(F.conv2d(y, k.view(1, 1, 1, -1)), k.view(1, 1, -1, 1))
+    return y.reshape(b, c, h, w)
 
 
 @dataclass(frozen=True)
@@ -153,20 +195,28 @@ class PGD(Perturbation):
     def _loss(self, actor, a_hat: Tensor, x: Tensor):
         return lambda pred: actor.attack_loss(pred, a_hat)
 
+    def _objective(self, actor, a_hat: Tensor, x: Tensor):
+        """The per-sample loss as a function of the perturbed frame."""
+        loss_fn = self._loss(actor, a_hat, x)
+        return lambda x_in: loss_fn(actor(x_in))
+
+    def _step(self, x: Tensor, x_adv: Tensor, g: Tensor, alpha: float, eps: float) -> Tensor:
+        """One signed-gradient step, projected onto the L-inf ball around ``x``."""
+        x_adv = x_adv.detach() + alpha * g.sign()
+        return _clip(torch.max(torch.min(x_adv, x + eps), x - eps), self.clip_min)
+
     def __call__(self, actor, x, rngs):
         eps = float(self.level)
         alpha = self.step_size if self.step_size is not None else 2.5 * eps / self.steps
         a_hat = _own_action(actor, x)
-        loss_fn = self._loss(actor, a_hat, x)
+        objective = self._objective(actor, a_hat, x)
         if self.random_start:
             u = np.stack([r.uniform(-1.0, 1.0, x.shape[1:]).astype(np.float32) for r in rngs])
             x_adv = _clip(x + eps * torch.from_numpy(u), self.clip_min)
         else:
             x_adv = x.clone()
         for _ in range(self.steps):
-            g = _grad(actor, x_adv, loss_fn)
-            x_adv = x_adv.detach() + alpha * g.sign()
-            x_adv = _clip(torch.max(torch.min(x_adv, x + eps), x - eps), self.clip_min)
+            x_adv = self._step(x, x_adv, _grad(x_adv, objective), alpha, eps)
         return x_adv.detach(), (x_adv - x).detach()
 
 
@@ -175,13 +225,40 @@ class StealthPGD(PGD):
     """PGD that flips the action while keeping the predicted action variance at its clean value.
 
     Objective (maximised): ``CE(mu(x'), a_hat) - penalty * relu(log v(x') - log v(x))``
-    with ``v = Sigma[a', a']`` of the currently predicted action ``a' = argmax mu(x')``.
+    with ``v = Sigma[a', a']`` of the currently predicted action ``a' = argmax mu(x')``;
+    ``signal`` (one of :data:`STEALTH_SIGNALS`) replaces v by another detector's signal
+    (a known-detector adaptive attack, Carlini & Wagner 2017, "Adversarial examples are not
+    easily detected").
     """
 
     penalty: float = 10.0
     """Weight of the log-variance excess (scale-free: variances differ by orders of magnitude)."""
+    signal: str = "variance"
+    """The signal kept at its clean value: variance, logit_variance, entropy, sigma_hat."""
 
     name = "stealth"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.signal not in STEALTH_SIGNALS:
+            raise ConfigError(f"stealth signal {self.signal!r}: expected one of {STEALTH_SIGNALS}")
+
+    def _objective(self, actor, a_hat: Tensor, x: Tensor):
+        if self.signal == "variance":
+            return super()._objective(actor, a_hat, x)
+        signal = _SIGNAL_OF[self.signal]
+        with torch.no_grad():
+            _, s0 = signal(actor, x)
+        log_s0 = None if s0 is None else torch.log(s0.clamp_min(1e-12))
+
+        def objective(x_in):
+            pred, s = signal(actor, x_in)
+            ce = torch.nn.functional.nll_loss(actor.log_probs(pred), a_hat, reduction="none")
+            if s is None or log_s0 is None:
+                return ce
+            return ce - self.penalty * torch.relu(torch.log(s.clamp_min(1e-12)) - log_s0)
+
+        return objective
 
     def _loss(self, actor, a_hat: Tensor, x: Tensor):
         with torch.no_grad():
@@ -201,21 +278,110 @@ class StealthPGD(PGD):
         return loss
 
 
+def _logit_variance(actor, x_in: Tensor):
+    """(prediction, S[a', a'] of the logits' Gaussian at a' = argmax mu, or None)."""
+    logits, pred = actor.logits_and_probs(x_in)
+    v = actor.action_variances(logits)
+    if v is None:
+        return pred, None
+    return pred, v.gather(-1, pred.mean.detach().argmax(-1, keepdim=True)).squeeze(-1)
+
+
+def _entropy(actor, x_in: Tensor):
+    """(prediction, H(mu) = -sum_a mu_a log mu_a)."""
+    pred = actor(x_in)
+    mu = pred.mean.clamp_min(1e-12)
+    return pred, -(mu * mu.log()).sum(-1)
+
+
+def _sigma_hat(actor, x_in: Tensor):
+    """(prediction, Immerkær's noise sigma of the frame itself)."""
+    return actor(x_in), immerkaer_sigma(x_in)
+
+
+_SIGNAL_OF = {"logit_variance": _logit_variance, "entropy": _entropy, "sigma_hat": _sigma_hat}
+
+_FAR = DepthCameraConfig().far
+"""The depth camera's far clip [m]: the value of a salt pixel."""
+
+
+@dataclass(frozen=True)
+class SaltPepper(Perturbation):
+    """Impulse noise: each pixel, with probability p = ``level``, becomes 0 (pepper) or
+    ``high`` (salt), 1/2 each (Gonzalez & Woods, Digital Image Processing, 5.2)."""
+
+    high: float = _FAR
+    """Salt value [m]; default the depth camera's far clip."""
+
+    name = "salt_pepper"
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.level <= 1.0:
+            raise ConfigError(f"salt_pepper level is a fraction in [0, 1], got {self.level}")
+
+    def __call__(self, actor, x, rngs):
+        u = np.stack([r.random((2, *x.shape[1:]), dtype=np.float32) for r in rngs])
+        hit = torch.from_numpy(u[:, 0] < self.level)
+        salt = torch.from_numpy(u[:, 1] < 0.5).to(x.dtype) * float(self.high)
+        x_adv = _clip(torch.where(hit, salt, x), self.clip_min)
+        return x_adv, x_adv - x
+
+
+@dataclass(frozen=True)
+class Blur(Perturbation):
+    """Gaussian blur (defocus) of sigma = ``level`` pixels (:func:`gaussian_blur`)."""
+
+    name = "blur"
+
+    def __call__(self, actor, x, rngs):
+        x_adv = _clip(gaussian_blur(x, float(self.level)), self.clip_min)
+        return x_adv, x_adv - x
+
+
+@dataclass(frozen=True)
+class SmoothPGD(PGD):
+    """PGD with a low-pass perturbation: ``delta <- clip_eps(G_s * (delta + alpha sign(g)))``.
+
+    G_s is :func:`gaussian_blur` by ``smooth_sigma`` px, so delta is smooth (up to the
+    L-inf clip) and Immerkær's sigma_hat, whose mask annihilates planes, barely moves.
+    """
+
+    smooth_sigma: float = 2.0
+    """Low-pass sigma [px] applied to the perturbation after every step."""
+
+    name = "smooth_pgd"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not self.smooth_sigma > 0:
+            raise ConfigError(f"smooth_pgd smooth_sigma must be > 0, got {self.smooth_sigma}")
+
+    def _step(self, x, x_adv, g, alpha, eps):
+        delta = gaussian_blur(x_adv.detach() - x + alpha * g.sign(), self.smooth_sigma)
+        return _clip(x + delta.clamp(-eps, eps), self.clip_min)
+
+
 _KINDS = {
     "none": NoPerturbation,
     "gaussian": GaussianNoise,
     "fgsm": FGSM,
     "pgd": PGD,
     "stealth": StealthPGD,
+    "salt_pepper": SaltPepper,
+    "blur": Blur,
+    "smooth_pgd": SmoothPGD,
 }
 
 
 def make_perturbation(
     noise: str, level: float, *, clip_min: float | None = None, **options
 ) -> Perturbation:
-    """The perturbation ``noise`` (one of :data:`NOISES`) at ``level`` [m].
+    """The perturbation ``noise`` (one of :data:`NOISES`) at ``level`` [m] (salt_pepper: a
+    fraction of pixels; blur: sigma [px]).
 
-    ``options``: ``steps``, ``step_size``, ``random_start`` (pgd, stealth), ``penalty`` (stealth).
+    ``options``: ``steps``, ``step_size``, ``random_start`` (pgd, stealth, smooth_pgd),
+    ``penalty`` and ``signal`` (stealth), ``smooth_sigma`` (smooth_pgd), ``high``
+    (salt_pepper).
     """
     if noise not in _KINDS:
         raise ConfigError(f"--noise {noise!r}: expected one of {list(NOISES)}")

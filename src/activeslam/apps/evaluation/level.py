@@ -86,7 +86,7 @@ def level_policy(checkpoint, cfg: EvalConfig, noise: str, level: float, threshol
     if cfg.mode == "override" and tau is None:
         raise ConfigError("override mode needs a threshold (or calibration on the clean level)")
     options: dict[str, Any] = {}
-    if noise in ("pgd", "stealth"):
+    if noise in ("pgd", "stealth", "smooth_pgd"):
         options = {"steps": cfg.pgd_steps, "step_size": cfg.pgd_step_size}
     if noise == "stealth":
         options["penalty"] = cfg.stealth_penalty

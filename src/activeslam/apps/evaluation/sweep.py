@@ -14,6 +14,12 @@ import torch
 from activeslam.apps.evaluation.config import EvalConfig, level_label
 from activeslam.apps.evaluation.level import LevelRun, checkpoint_world, run_level
 from activeslam.apps.evaluation.level_cache import LevelCache, level_key
+from activeslam.apps.evaluation.live_monitor import (
+    MonitorOption,
+    calibration_config,
+    check_agent_signal,
+    live_monitor,
+)
 from activeslam.apps.evaluation.output import write_evaluation
 from activeslam.apps.evaluation.summary import (
     assess_monitor,
@@ -98,9 +104,15 @@ def _check_agent(checkpoint, workers: int) -> bool:
     return False
 
 
-def _run_levels(checkpoint, cfg: EvalConfig, out, workers: int, initializer, levels_dir):
-    """(runs, calibration run or None, calibrated threshold or None, monitor)."""
+def _run_levels(checkpoint, cfg: EvalConfig, out, workers: int, initializer, levels_dir,
+                live: MonitorOption | None = None):  # fmt: skip
+    """(runs, calibration run or None, calibrated threshold or None, monitor, the live
+    monitor's calibration run or None)."""
     is_baseline = _check_agent(checkpoint, workers)
+    if live is not None:
+        if is_baseline:
+            raise ConfigError(f"--monitor: the {checkpoint} baseline records no uncertainty signal")
+        check_agent_signal(checkpoint, live)
     levels = [] if is_baseline or cfg.noise == "none" else list(cfg.level_list)
     noise = "none" if is_baseline else cfg.noise
     monitor = UncertaintyMonitor(cfg.monitor_percentile)
@@ -118,26 +130,37 @@ def _run_levels(checkpoint, cfg: EvalConfig, out, workers: int, initializer, lev
     if cfg.include_clean or not levels:
         jobs.append((checkpoint, cfg, "none", 0.0, threshold))
     jobs += [(checkpoint, cfg, noise, lv, threshold) for lv in levels]
-    return _map_levels(jobs, workers, cache, initializer=initializer), calib, threshold, monitor
+    names = [_level_name(j) for j in jobs]
+    if live is not None:  # the live monitor's calibration epochs: a level of their own
+        jobs.append((checkpoint, calibration_config(cfg), "none", 0.0, threshold))
+        names.append("monitor_clean" if cfg.mode == "greedy" else f"{cfg.mode}_monitor_clean")
+    runs = _map_levels(jobs, workers, cache, names=names, initializer=initializer)
+    live_calib = runs.pop() if live is not None else None
+    return runs, calib, threshold, monitor, live_calib
 
 
 def evaluate_runs(checkpoint, config: EvalConfig, out: str | Path | None = None, *,
                   workers: int = 1, worker_initializer: Callable[[], None] | None = None,
-                  levels_dir: str | Path | None = None,
+                  levels_dir: str | Path | None = None, monitor: MonitorOption | None = None,
                   ) -> tuple[EvaluationResult, list[LevelRun]]:  # fmt: skip
     """:func:`evaluate`, also returning each level's :class:`LevelRun` (per-frame arrays).
 
     ``levels_dir``: where finished levels are stored and reused (default ``out/levels``;
-    several runs of one agent may share one, e.g. for their clean level)."""
+    several runs of one agent may share one, e.g. for their clean level). ``monitor``:
+    also calibrate a live monitor on that signal and report its flag rate per level
+    (:mod:`activeslam.apps.evaluation.live_monitor`; the result's ``live_monitor``)."""
     t0 = time.perf_counter()
     threads = torch.get_num_threads()
     torch.set_num_threads(config.threads)
     try:
-        runs, calib, threshold, monitor = _run_levels(checkpoint, config, out, workers,
-                                                      worker_initializer, levels_dir)  # fmt: skip
+        runs, calib, threshold, variance_monitor, live_calib = _run_levels(
+            checkpoint, config, out, workers, worker_initializer, levels_dir, monitor
+        )
     finally:
         torch.set_num_threads(threads)
-    result = _result(checkpoint, config, runs, calib, threshold, monitor)
+    result = _result(checkpoint, config, runs, calib, threshold, variance_monitor)
+    if monitor is not None:
+        result = replace(result, live_monitor=live_monitor(monitor, config, live_calib, runs))
     result = replace(result, wall_seconds=time.perf_counter() - t0)
     if out is not None:
         write_evaluation(Path(out), result, runs)
@@ -147,7 +170,8 @@ def evaluate_runs(checkpoint, config: EvalConfig, out: str | Path | None = None,
 def evaluate(checkpoint, config: EvalConfig, out: str | Path | None = None, *,
              workers: int = 1, worker_initializer: Callable[[], None] | None = None,
              levels_dir: str | Path | None = None,
-             record: str | Path | None = None) -> EvaluationResult:  # fmt: skip
+             record: str | Path | None = None,
+             monitor: MonitorOption | None = None) -> EvaluationResult:  # fmt: skip
     """Run the sweep; with ``out``, write ``metrics.json``, ``epochs.csv``/``.json`` and arrays.
 
     ``checkpoint``: a training checkpoint dir, an :class:`~activeslam.agents.Actor`
@@ -155,13 +179,15 @@ def evaluate(checkpoint, config: EvalConfig, out: str | Path | None = None, *,
     evaluated clean only). ``worker_initializer`` runs first in each worker process.
     ``levels_dir``: see :func:`evaluate_runs`. ``record``: also write epoch 0 of the clean
     level as ROS 2 topics to this MCAP file (:mod:`activeslam.apps.evaluation.record`).
+    ``monitor``: see :func:`evaluate_runs`.
     """
     if record is not None:
         from activeslam.apps.evaluation.record import record_epoch
 
         record_epoch(checkpoint, config, record)
     return evaluate_runs(checkpoint, config, out, workers=workers,
-                         worker_initializer=worker_initializer, levels_dir=levels_dir)[0]  # fmt: skip
+                         worker_initializer=worker_initializer, levels_dir=levels_dir,
+                         monitor=monitor)[0]  # fmt: skip
 
 
 def _result(checkpoint, cfg: EvalConfig, runs, calib, threshold, monitor) -> EvaluationResult:
