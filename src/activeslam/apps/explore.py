@@ -33,7 +33,7 @@ from activeslam.slam import metrics
 from activeslam.slam.active_slam import SlamConfig
 from activeslam.world import World, load_world, map_from_world, write_map
 
-__all__ = ["AGENTS", "run_explore"]
+__all__ = ["AGENTS", "episode_picture", "explore_episode", "run_explore"]
 
 AGENTS = BASELINES
 COVERAGE_EVERY = 50
@@ -63,13 +63,15 @@ class _Log:
     d_opt: list[float] = field(default_factory=list)
     coverage: list[tuple[int, float]] = field(default_factory=list)
     collisions: int = 0
+    every: int = COVERAGE_EVERY
+    """Steps between points of the coverage curve."""
 
     def add(self, n: int, info: dict, slam, collided: bool = False) -> None:
         self.gt.append(np.asarray(info["pose"][0], dtype=np.float64).copy())
         self.odom.append(np.asarray(info["odometry"][0], dtype=np.float64).copy())
         self.d_opt.append(float(info["d_opt"][0]))
         self.collisions += int(collided)
-        if n % COVERAGE_EVERY == 0:
+        if n % self.every == 0:
             self.coverage.append((n, slam.coverage(self.world)))
 
 
@@ -98,24 +100,39 @@ def run_explore(
     out.mkdir(parents=True, exist_ok=True)
     w = load_world(world)
     env = _make_env(w, steps, slam_config)
-    policy = make_baseline(agent)
+    result, log = explore_episode(env, make_baseline(agent), agent, str(world), steps, seed,
+                                  stop_when_done=stop_when_done, progress=progress,
+                                  record=record)  # fmt: skip
+    _write_files(out, env, log, result)
+    env.close()
+    return result
+
+
+def explore_episode(
+    env, policy, agent: str, world: str, steps: int, seed: int, *,
+    stop_when_done: bool = True, progress: bool | None = None,
+    record: str | Path | None = None, coverage_every: int = COVERAGE_EVERY, options=None,
+) -> tuple[ExplorationResult, _Log]:  # fmt: skip
+    """One run of ``policy`` in a one-robot respawning ``env`` (left open): (result, log).
+
+    ``agent`` and ``world`` label the result; ``options`` go to the env's reset (start
+    poses); ``coverage_every``: steps between points of the coverage curve.
+    """
     rollout = Rollout(env, policy)
-    rollout.reset(seed)
-    log = _Log(w)
+    rollout.reset(seed, options=options)
+    log = _Log(env.world, every=coverage_every)
     log.add(0, rollout.info, env.slams[0])
     recorder = None
     if record is not None:
         from activeslam.ros.record import explore_recorder
 
-        recorder = explore_recorder(record, rollout, world=str(world), seed=seed)
+        recorder = explore_recorder(record, rollout, world=world, seed=seed)
     t0 = time.perf_counter()
     n, done = _drive(rollout, log, steps, stop_when_done, progress)
     if recorder is not None:
         recorder.close()
-    result = _result(agent, str(world), seed, steps, n, done, env, log, time.perf_counter() - t0)
-    _write_files(out, env, log, result)
-    env.close()
-    return result
+    result = _result(agent, world, seed, steps, n, done, env, log, time.perf_counter() - t0)
+    return result, log
 
 
 def _drive(rollout: Rollout, log: _Log, steps: int, stop_when_done: bool, progress):
@@ -185,6 +202,13 @@ def _write_files(out: Path, env, log: _Log, result: ExplorationResult) -> None:
     )
     _picture(out / FILES["picture"], log.world, occ, gt, slam.trajectory(), odom, slam, result)
     write_result(out / "metrics.json", result)
+
+
+def episode_picture(path: str | Path, env, log: _Log, result: ExplorationResult) -> None:
+    """``explore.png``'s picture of a run (SLAM map, true / odometry / SLAM paths) at ``path``."""
+    slam = env.slams[0]
+    gt, odom = np.array(log.gt), np.array(log.odom)
+    _picture(path, log.world, slam.occupancy_map(), gt, slam.trajectory(), odom, slam, result)
 
 
 def _picture(path, world, occ, gt, traj, odom, slam, result) -> None:
