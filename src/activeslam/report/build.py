@@ -26,6 +26,11 @@ from activeslam.report.across_networks import (
     sweep_dirs,
 )
 from activeslam.report.collect import EvalRun, TrainRun, collect
+from activeslam.report.detection import (
+    DetectionSection,
+    detection_sections,
+    markdown_tables_to_html,
+)
 from activeslam.report.tables import Table, baseline_rows, thesis_table
 from activeslam.report.thesis_reference import comparison_table
 
@@ -58,6 +63,8 @@ class _Page:
     figures: Figures
     sweeps: list[tuple[str, list[dict], list[dict]]] = dataclasses.field(default_factory=list)
     """(directory, summary rows, difference rows) of each sweep: the headline tables."""
+    detections: list[DetectionSection] = dataclasses.field(default_factory=list)
+    """Each detection study's tables and figures (``activeslam detect``)."""
 
 
 def build_report(
@@ -77,6 +84,7 @@ def build_report(
         baselines=[(r.agent, _base_line(r)) for r in evals] if baselines_only else [],
         figures=figs,
         sweeps=[(str(d), *read_sweep_tables(d)) for d in sweep_dirs(dirs)],
+        detections=detection_sections(dirs, out / "figures"),
     )
     (out / "report.md").write_text(_markdown(page, out))
     (out / "report.html").write_text(_html(page))
@@ -105,6 +113,8 @@ def _figures(evals: list[EvalRun], trains: list[TrainRun], fig_dir: Path) -> Fig
     figs: Figures = []
     if trains:
         figs.append(("Training curves", F.training_curves(trains, fig_dir)))
+    if not evals:
+        return [(h, [p for p in ps if p.suffix == ".png"]) for h, ps in figs if ps]
     for noise in (n for n in _NOISES if any(r.noise == n for r in evals)):
         figs.append((f"Epoch return per level, {noise}", F.reward_per_level(evals, noise, fig_dir)))
     figs.append(("Action variance vs SNR", F.variance_vs_snr(evals, fig_dir)))
@@ -152,6 +162,9 @@ def _markdown(page: _Page, out: Path) -> str:
     for directory, summary, differences in page.sweeps:
         title = f"Across networks: sweep {directory}"
         md += [headline_markdown(summary, differences, title, depth=2), ""]
+    for det in page.detections:
+        md += [f"## Detection: {det.directory}", "", det.markdown.replace("\n### ", "\n#### "), ""]
+        md += [f"![{p.stem}]({p.relative_to(out).as_posix()})" for p in det.figures] + [""]
     md += ["## Runs", ""] + [f"- {x}" for x in page.runs] + [""]
     for t in page.tables:
         md += [f"## {t.title}", "", t.markdown(), ""]
@@ -171,6 +184,10 @@ def _html(page: _Page) -> str:
     for directory, summary, differences in page.sweeps:
         parts.append(f"<h2>Across networks: sweep {esc(directory)}</h2>")
         parts.append(headline_html(summary, differences))
+    for det in page.detections:
+        parts.append(f"<h2>Detection: {esc(det.directory)}</h2>")
+        parts.append(markdown_tables_to_html(det.markdown))
+        parts += [_img(p) for p in det.figures]
     parts.append("<h2>Runs</h2><ul>" + "".join(f"<li>{esc(x)}</li>" for x in page.runs) + "</ul>")
     for t in page.tables:
         parts.append(f"<h2>{esc(t.title)}</h2>{t.html()}")
@@ -179,13 +196,16 @@ def _html(page: _Page) -> str:
         parts.append(f"<h2>Baselines</h2><ul>{items}</ul>")
     for heading, pngs in page.figures:
         parts.append(f"<h2>{esc(heading)}</h2>")
-        for p in pngs:
-            b64 = base64.b64encode(p.read_bytes()).decode()
-            parts.append(f"<p><img alt='{p.stem}' src='data:image/png;base64,{b64}'></p>")
+        parts += [_img(p) for p in pngs]
     return (
         f"<!doctype html><html><head><meta charset='utf-8'><title>{esc(page.title)}</title>"
         f"<style>{_CSS}</style></head><body>{''.join(parts)}</body></html>"
     )
+
+
+def _img(p: Path) -> str:
+    b64 = base64.b64encode(p.read_bytes()).decode()
+    return f"<p><img alt='{p.stem}' src='data:image/png;base64,{b64}'></p>"
 
 
 def _write_index(out: Path, evals: list[EvalRun], trains: list[TrainRun], tables: list[Table],

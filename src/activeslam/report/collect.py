@@ -144,6 +144,8 @@ def collect(dirs) -> tuple[list[EvalRun], list[TrainRun]]:
             elif (c / "epochs.csv").exists() and (c / "config.yaml").exists():
                 seen.add(c)
                 trains.append(_load_train(c))
-    if not evals and not trains:
-        raise ConfigError(f"report: no evaluation or training runs found in {list(map(str, dirs))}")
+    studies = [d for d in map(Path, dirs) if (d / "detection.md").is_file()]
+    if not evals and not trains and not studies:
+        raise ConfigError(f"report: no evaluation, training or detection runs found in "
+                          f"{list(map(str, dirs))}")  # fmt: skip
     return evals, trains

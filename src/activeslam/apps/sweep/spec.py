@@ -23,7 +23,7 @@ from activeslam.errors import ConfigError
 from activeslam.policy import BASELINES
 from activeslam.robustness.perturbations import DEFAULT_LEVELS, NOISES
 
-__all__ = ["EvalSpec", "SweepSpec", "TrainSpec", "builtin_specs", "load_spec"]
+__all__ = ["EvalSpec", "SweepSpec", "TrainSpec", "builtin_specs", "load_spec", "resolve_checkpoint"]
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
 SPECS = Path(__file__).resolve().parent / "specs"
@@ -163,7 +163,7 @@ def builtin_specs() -> list[str]:
     return sorted(p.stem for p in SPECS.glob("*.yaml"))
 
 
-def _resolve(path: str, base: Path, where: str) -> str:
+def resolve_checkpoint(path: str, base: Path, where: str) -> str:
     """A spec path: ``builtin:NAME`` (a shipped agent) or relative to the spec file."""
     if path.startswith("builtin:"):
         p = MODELS / path.removeprefix("builtin:")
@@ -183,7 +183,7 @@ def load_spec(spec: str | Path) -> SweepSpec:
         raise ConfigError(f"{spec}: no such spec file (built-in specs: {builtin_specs()})")
     parsed = from_dict(SweepSpec, read_yaml(path), where=str(path))
     base = path.resolve().parent
-    networks = {name: _resolve(p, base, f"{path}: networks.{name}")
+    networks = {name: resolve_checkpoint(p, base, f"{path}: networks.{name}")
                 for name, p in parsed.networks.items()}  # fmt: skip
     config = parsed.train.config
     if config == "shipped":
