@@ -169,7 +169,11 @@ class TrainConfig:
     agent: str = "bayes"
     """``bayes`` (VDP actor) or ``det`` (deterministic twin)."""
     world: str = "circuit2"
-    """WORLD (built-in name, map file or procedural:SEED)."""
+    """WORLD (built-in name, map file or procedural:SEED); unused when ``worlds`` is set."""
+    worlds: str | None = None
+    """SUITE to train across (``activeslam.world.suite``): each epoch draws one world of
+    it for all robots (:mod:`activeslam.agents.world_schedule`); the env then defaults to
+    ``spawn: random`` and ``sim.robot.actuation_noise: 0.05``. None: ``world`` only."""
     steps: int = 300_000
     """Total env steps over all robots (thesis: 200 epochs x 1500 steps = 300k)."""
     seed: int = 0
@@ -196,6 +200,11 @@ class TrainConfig:
             raise ConfigError(f"agent: {self.agent!r} is not one of {list(AGENTS)}")
         _at_least("", self, ("steps", "epoch_steps", "checkpoint_every_epochs", "threads"), 1)
         _at_least("", self, ("seed",), 0)
+        if self.worlds is not None:
+            if not self.worlds.strip():
+                raise ConfigError("worlds: an empty suite (null trains on `world` alone)")
+            if "world" in self.env:
+                raise ConfigError("worlds: excludes env.world (the suite picks each epoch's world)")
 
     @property
     def steps_per_epoch(self) -> int:

@@ -8,7 +8,8 @@ epoch goes on, as in the thesis code. Rollouts of ``n_steps`` steps per robot
 *sampled* from the actor's mean probabilities during training (greedy at
 evaluation). Checkpoints are written at epoch boundaries, where the env state is
 a function of the seed alone, so ``resume`` reproduces an uninterrupted run
-exactly.
+exactly. With ``worlds`` set, each epoch first moves all robots to the world of that
+epoch (:mod:`activeslam.agents.world_schedule`, drawn from ``(seed, epoch)``).
 
 No run is lost or silently changed: training into a directory that already holds a
 run needs ``resume`` (continue it) or ``force`` (start it anew, removing its files);
@@ -33,6 +34,7 @@ from typing import Any
 
 import numpy as np
 import torch
+import yaml
 from gymnasium.wrappers.vector import RecordEpisodeStatistics
 from torch import nn
 
@@ -49,7 +51,8 @@ from activeslam.agents.networks import build_critic
 from activeslam.agents.objectives import actor_loss, value_loss
 from activeslam.agents.policy import ActorPolicy, as_observation_tensor
 from activeslam.agents.rollout import RolloutBuffer
-from activeslam.config import from_dict, save_yaml, to_dict
+from activeslam.agents.world_schedule import WorldSchedule, check_heldout, suite_env
+from activeslam.config import from_dict, to_dict
 from activeslam.errors import ActiveSLAMError, CheckpointError, ConfigError, ResultError
 from activeslam.rollout import EpochStats, Rollout
 from activeslam.seeding import derive_seed
@@ -169,6 +172,22 @@ def _resume_relevant(config: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _config_dict(config: TrainConfig) -> dict[str, Any]:
+    """``to_dict(config)`` as runs store it: without ``worlds`` when it is None, so a run
+    on one world writes the config it wrote before ``worlds`` existed."""
+    out = to_dict(config)
+    if out.get("worlds") is None:
+        out.pop("worlds", None)
+    return out
+
+
+def _save_config(config: TrainConfig, path: Path) -> None:
+    """Write ``config.yaml`` (atomically, as :func:`activeslam.config.save_yaml`)."""
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(yaml.safe_dump(_config_dict(config), sort_keys=False))
+    tmp.replace(path)
+
+
 def same_run(saved_config: dict[str, Any], config: TrainConfig) -> bool:
     """Whether a stored run's config (``meta.json``'s ``config``) trains the same network
     as ``config``, up to the ``RESUME_FREE`` keys (budget, reporting, threads)."""
@@ -246,6 +265,7 @@ class A2CTrainer:
         self.steps_done = 0
         self.updates_done = 0
         self.epoch = 0
+        self.schedule = None if config.worlds is None else WorldSchedule(config.worlds, config.seed)
         self.env = self._make_env(env_factory)
         self.rollout = Rollout(self.env, self.policy)
         self.resumed = resume
@@ -260,7 +280,9 @@ class A2CTrainer:
         """A resumed run that has already reached ``config.steps``: ``train`` changes nothing."""
         self.logger = None
         if not self.finished:
-            save_yaml(config, self.out / "config.yaml")
+            if config.worlds is not None:
+                check_heldout(config.worlds)
+            _save_config(config, self.out / "config.yaml")
             self.logger = RunLogger(self.out, tensorboard=config.tensorboard,
                                     resume_step=self.saved_step)  # fmt: skip
         self.total_updates = self._count_updates()
@@ -283,9 +305,24 @@ class A2CTrainer:
 
             env_factory = ActiveSLAMVectorEnv
         env_kwargs = dict(cfg.env)
+        if self.schedule is not None:  # epoch 0's world; each epoch sets its own
+            env_kwargs = suite_env(env_kwargs)
+            env_kwargs["world"] = self.schedule.load(self.schedule.spec(0))
         env_kwargs.setdefault("world", cfg.world)
         env_kwargs.setdefault("max_episode_steps", cfg.epoch_steps)
-        return RecordEpisodeStatistics(env_factory(cfg.a2c.n_envs, **env_kwargs))
+        env = RecordEpisodeStatistics(env_factory(cfg.a2c.n_envs, **env_kwargs))
+        if self.schedule is not None and not hasattr(env.unwrapped, "set_world"):
+            name = type(env.unwrapped).__name__
+            raise ConfigError(f"worlds: the env {name} cannot switch worlds (no set_world)")
+        return env
+
+    def _set_epoch_world(self, epoch: int) -> str | None:
+        """With ``worlds``: move the robots to ``epoch``'s world (at the reset); its spec."""
+        if self.schedule is None:
+            return None
+        spec = self.schedule.spec(epoch)
+        self.env.unwrapped.set_world(self.schedule.load(spec))
+        return spec
 
     # ---------------------------------------------------------------- helpers
     def _count_updates(self) -> int:
@@ -409,6 +446,7 @@ class A2CTrainer:
         """One thesis epoch: reset every robot, then rollouts and updates until its end."""
         a2c = self.config.a2c
         length = self._epoch_length(epoch)
+        world = self._set_epoch_world(epoch)
         self.rollout.reset(seed=epoch_seed(self.config.seed, epoch))
         stats = EpochStats(a2c.n_envs)
         t = 0
@@ -431,6 +469,8 @@ class A2CTrainer:
             row["time/steps_per_s"] = (self.steps_done - clock[1]) / max(elapsed, 1e-9)
             self.logger.log(self.steps_done, row)
         row = self._epoch_row(epoch, stats, time.perf_counter() - clock[0])
+        if world is not None:
+            row = {"epoch": epoch, "world": world, **row}
         self.logger.log(self.steps_done, row, epoch_row=True)
         return row
 
@@ -593,7 +633,7 @@ class A2CTrainer:
         meta = {
             "kind": "activeslam-a2c",
             "agent": self.config.agent,
-            "config": to_dict(self.config),
+            "config": _config_dict(self.config),
             "step": self.steps_done,
             "updates": self.updates_done,
             "epoch": self.epoch,
@@ -641,9 +681,11 @@ class A2CTrainer:
         curve = [(r["step"], r["epoch/return_mean"]) for r in rows]
         if not last and rows:  # nothing trained this session: the log's last epoch
             last = {k: v for k, v in rows[-1].items() if k != "step"}
+        worlds = {} if self.config.worlds is None else {"worlds": self.config.worlds}
         return {
             "agent": self.config.agent,
             "world": self.config.world,
+            **worlds,
             "seed": self.config.seed,
             "steps": self.steps_done,
             "updates": self.updates_done,

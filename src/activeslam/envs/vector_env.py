@@ -63,7 +63,8 @@ class ActiveSLAMVectorEnv(VectorEnv):
     returned with ``terminated``/``truncated`` True.
 
     ``reset(options={"reset_mask": mask})`` resets only the masked sub-envs and
-    ``options={"poses": (N, 3)}`` gives explicit start poses.
+    ``options={"poses": (N, 3)}`` gives explicit start poses. :meth:`set_world` moves
+    every robot to another world at the next (full) ``reset()``.
 
     Args:
         num_envs: number of robots.
@@ -118,8 +119,26 @@ class ActiveSLAMVectorEnv(VectorEnv):
         self._mask = np.ones(num_envs, dtype=bool)
         self._mask.setflags(write=False)
         self._renderer = None
+        self._next_world: World | None = None
 
     # ----------------------------------------------------------------- API
+    def set_world(self, world: World) -> None:
+        """Move every robot to ``world`` at the next ``reset()``, which must reset them all:
+        the simulator, the SLAMs and the spawns are made anew for it (config unchanged)."""
+        if not isinstance(world, World):
+            raise ConfigError(f"set_world needs a World, got {type(world).__name__}")
+        self._next_world = world
+
+    def _switch_world(self, mask: np.ndarray) -> None:
+        """Apply a pending :meth:`set_world` before a reset of the robots in ``mask``."""
+        if not mask.all():
+            raise ValueError("a reset after set_world() must reset every robot (no reset_mask)")
+        world, self._next_world = self._next_world, None
+        record = self._engine.record_trajectory
+        self._engine = Engine(self.config, self.num_envs, world=world, record_trajectory=record)
+        self.world = self._engine.world
+        self._renderer = None
+
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         n = self.num_envs
         if seed is None:
@@ -141,6 +160,8 @@ class ActiveSLAMVectorEnv(VectorEnv):
         mask = np.asarray(options.get("reset_mask", np.ones(n, dtype=bool)), dtype=bool)
         if mask.shape != (n,):
             raise ValueError(f"options['reset_mask'] must have shape ({n},), got {mask.shape}")
+        if self._next_world is not None:
+            self._switch_world(mask)
         index = np.flatnonzero(mask)
         poses = options.get("poses")
         if poses is not None:
@@ -194,7 +215,7 @@ class ActiveSLAMVectorEnv(VectorEnv):
 
     @property
     def slam_seconds(self) -> np.ndarray:
-        """(N,) wall time spent in each robot's SLAM since the env was made [s]."""
+        """(N,) each robot's SLAM wall time since the env was made or its world set [s]."""
         return self._engine.slam_seconds.copy()
 
     def occupancy_map(self, i: int):
