@@ -77,3 +77,10 @@ def test_demo_quick(tmp_path):
     assert (tmp_path / "report" / "report.html").exists() and (
         tmp_path / "report" / "report.md"
     ).exists()
+
+
+def test_evaluate_noise_choices_are_the_library_noises():
+    from activeslam.cli.parser import NOISE_CHOICES
+    from activeslam.robustness.perturbations import NOISES
+
+    assert sorted(NOISE_CHOICES) == sorted(NOISES)

@@ -13,6 +13,7 @@ from activeslam.errors import ConfigError
 from activeslam.rundir import RunLock, output_file
 
 __all__ = [
+    "benchmark",
     "demo",
     "evaluate",
     "explore",
@@ -62,9 +63,14 @@ def train(args: argparse.Namespace) -> int:
 
     from activeslam.agents import train as run_train
     from activeslam.agents import training_config
+    from activeslam.agents.world_schedule import check_heldout
 
     cfg = training_config(args.preset, args.config, agent=args.agent, world=args.world,
-                          steps=args.steps, seed=args.seed)  # fmt: skip
+                          worlds=args.worlds, steps=args.steps, seed=args.seed)  # fmt: skip
+    if args.holdout_check:
+        if cfg.worlds is None:
+            raise ConfigError("--holdout-check needs a suite to check: --worlds SUITE")
+        check_heldout(cfg.worlds, strict=True)
     if args.no_progress:
         cfg = replace(cfg, progress=False)
     with RunLock(args.out, "train") as out:
@@ -103,6 +109,7 @@ def evaluate(args: argparse.Namespace) -> int:
         include_clean=not args.no_clean, pgd_steps=args.pgd_steps, world=args.world,
         protocol=args.protocol,
     )  # fmt: skip
+    monitor = _monitor_option(args)
     if args.record:
         from activeslam.ros.record import check_path
 
@@ -112,11 +119,38 @@ def evaluate(args: argparse.Namespace) -> int:
             notice(f"the {args.checkpoint} baseline does not see the depth frame: it runs the "
                    f"clean level only (--noise {noise} does not apply)")  # fmt: skip
         result = run_evaluate(args.checkpoint, cfg, out, workers=args.workers,
-                              worker_initializer=tune_allocator, record=args.record)  # fmt: skip
+                              worker_initializer=tune_allocator, record=args.record,
+                              monitor=monitor)  # fmt: skip
     for s in result.levels:
         print(level_line(s))
+    if result.live_monitor is not None:
+        for line in monitor_lines(result.live_monitor):
+            print(line)
     print(f"wrote {out / 'metrics.json'} ({result.wall_seconds:.0f} s)")
     return 0
+
+
+def _monitor_option(args: argparse.Namespace):
+    """``--monitor SIGNAL [--monitor-false-alarm RATE]`` (None without ``--monitor``)."""
+    fa = getattr(args, "monitor_false_alarm", None)
+    if getattr(args, "monitor", None) is None:
+        if fa is not None:
+            raise ConfigError("--monitor-false-alarm needs --monitor SIGNAL")
+        return None
+    from activeslam.apps.evaluation.live_monitor import MonitorOption
+
+    return MonitorOption(args.monitor, 0.01 if fa is None else fa)
+
+
+def monitor_lines(live) -> list[str]:
+    """One printed line per level of a :class:`~activeslam.results.records.LiveMonitor`."""
+    lines = []
+    for lv in live.levels:
+        what = "false alarms" if lv.label == "clean" else "detected"
+        rate = "n/a" if lv.flag_rate != lv.flag_rate else f"{lv.flag_rate:.4f}"
+        lines.append(f"{lv.label:>14}: monitor {live.signal} > {live.threshold:.4g}: {what} "
+                     f"{rate} of {lv.frames} frames (target false alarms {live.false_alarm:g})")  # fmt: skip
+    return lines
 
 
 def level_line(s) -> str:
@@ -238,3 +272,33 @@ def ros(args: argparse.Namespace) -> int:
         args.model, args.depth_topic, args.mode, args.threshold
     )
     return agent_node.main(defaults, args.ros_args)
+
+
+def benchmark(args: argparse.Namespace) -> int:
+    """``activeslam benchmark``: the suite and policies are checked before --out is made."""
+    from activeslam.apps.benchmark import parse_policies, run_benchmark
+    from activeslam.world.suite import parse_suite
+
+    suite = parse_suite(args.suite, "--suite")
+    policies = parse_policies(args.policies, "--policies")
+    with RunLock(args.out, "benchmark") as out:
+        outcome = run_benchmark(suite, policies, args.episodes, args.steps, out,
+                                seed=args.seed, progress=False if args.quiet else None)  # fmt: skip
+    for p in policies:
+        cov = [r for r in outcome.summary if r["policy"] == p.name
+               and r["metric"].startswith("coverage_")][-1]  # fmt: skip
+        print(f"{p.name:>12}: median {cov['metric'].replace('_', ' at ')} steps "
+              f"{100 * cov['median']:.0f} % ({cov['runs']} runs)")  # fmt: skip
+    print(f"{outcome.ran} of {outcome.runs} runs now; wrote {out / 'summary.md'}, episodes.csv, "
+          "summary.csv, coverage.png, maps/")  # fmt: skip
+    return 0
+
+
+def detect(args: argparse.Namespace) -> int:
+    from activeslam.apps.detection import load_detection_spec, run_detection
+
+    load_detection_spec(args.spec)  # a bad spec fails before the output dir is made
+    outcome = run_detection(args.spec, args.out, threads=args.threads, progress=not args.quiet)
+    names = ", ".join(p.name for p in outcome.files.values())
+    print(f"{outcome.drivers} drivers, {outcome.rows} rows; in {outcome.out}: {names}")
+    return 0

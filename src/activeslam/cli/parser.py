@@ -10,7 +10,17 @@ from pathlib import Path
 from activeslam.cli import commands
 from activeslam.policy.base import OVERRIDE_THRESHOLD
 
-__all__ = ["OneLineParser", "build_parser", "positive_int", "seed_int", "threshold_value"]
+NOISE_CHOICES = ["none", "gaussian", "salt_pepper", "blur", "fgsm", "pgd", "smooth_pgd", "stealth"]
+"""``evaluate --noise`` (``robustness.NOISES``, kept here so that ``--help`` needs no torch)."""
+
+__all__ = [
+    "NOISE_CHOICES",
+    "OneLineParser",
+    "build_parser",
+    "positive_int",
+    "seed_int",
+    "threshold_value",
+]
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -84,6 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_tune(sub)
     _add_ros(sub)
     _add_export(sub)
+    _add_benchmark(sub)
+    _add_detect(sub)
     return parser
 
 
@@ -117,6 +129,11 @@ def _add_train_and_evaluate(sub, world_help: str) -> None:
     train = sub.add_parser("train", help="train the Bayesian or deterministic A2C agent")
     train.add_argument("--agent", choices=["bayes", "det"], default=None, help="default: bayes")
     train.add_argument("--world", default=None, metavar="WORLD", help=world_help)
+    train.add_argument("--worlds", default=None, metavar="SUITE",
+                       help="train across a world suite (e.g. train, procedural:0-99,maze): "
+                       "one world per epoch; random spawns, 5%% wheel noise")  # fmt: skip
+    train.add_argument("--holdout-check", action="store_true",
+                       help="refuse a --worlds suite that overlaps the heldout suite")  # fmt: skip
     add_model_path(train)
     train.add_argument(
         "--steps", type=positive_int, default=None, help="env steps (default 300000)"
@@ -141,7 +158,7 @@ def _add_evaluate(sub) -> None:
     )  # fmt: skip
     ev.add_argument(
         "--noise",
-        choices=["none", "gaussian", "fgsm", "pgd", "stealth"],
+        choices=NOISE_CHOICES,
         default=None,
         help="default: gaussian (the baselines: none)",
     )
@@ -179,6 +196,16 @@ def _add_evaluate(sub) -> None:
     ev.add_argument("--world", default=None, help="default: the checkpoint's world")
     add_model_path(ev)
     ev.add_argument("--workers", type=positive_int, default=1, help="levels in parallel processes")
+    ev.add_argument(
+        "--monitor", default=None, metavar="SIGNAL",
+        help="also calibrate a warning monitor on SIGNAL (variance, trace, entropy, "
+        "logit_variance, logit_trace) on clean epochs of their own seeds and report its flag "
+        "rate on every level (docs/robustness.md, 'Live monitor')",
+    )  # fmt: skip
+    ev.add_argument(
+        "--monitor-false-alarm", type=float, default=None, metavar="RATE",
+        help="the monitor's target false-alarm rate on clean frames (default 0.01)",
+    )  # fmt: skip
     ev.add_argument("--record", default=None, metavar="FILE.mcap",
                     help="also write epoch 0 of the clean level as ROS 2 topics (docs/ros.md)")  # fmt: skip
     ev.add_argument("--out", required=True, help="output directory")
@@ -285,3 +312,51 @@ def _add_ros(sub) -> None:
         p.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
                        help="the rest goes to ROS (-p NAME:=VALUE, -r FROM:=TO, ...)")  # fmt: skip
         p.set_defaults(func=commands.ros)
+
+
+def _add_benchmark(sub) -> None:
+    bm = sub.add_parser(
+        "benchmark", help="compare policies on the same episodes of a world suite",
+        description="Run every policy (and every network of a learned policy) on the same N "
+        "episodes (world, start pose) of a world suite, as `activeslam explore` runs one: "
+        "coverage at 500/1000/1500 steps, steps to 90 % coverage, path length, collisions, "
+        "SLAM ATE, final D-opt, loop closures. Writes episodes.csv, summary.csv, summary.md, "
+        "coverage.png and maps/<policy>.png into --out; rerun, it skips finished episodes "
+        "(docs/benchmark.md).",
+    )  # fmt: skip
+    bm.add_argument("--suite", required=True, metavar="SUITE",
+                    help="comma-separated worlds: built-in names, procedural:SEED, "
+                    "procedural:LO-HI, map .yaml / .world / .sdf files, or the named suites "
+                    "train and heldout")  # fmt: skip
+    bm.add_argument("--policies", required=True, metavar="P1,P2,...",
+                    help="comma-separated: frontier, random, forward, a checkpoint dir, "
+                    "builtin:det / builtin:bayes / builtin:zoo/det/seed0, or NAME=NET+NET+... "
+                    "(one learned policy of several networks)")  # fmt: skip
+    bm.add_argument("--episodes", type=positive_int, default=10,
+                    help="episodes per policy and network (default 10)")  # fmt: skip
+    bm.add_argument("--steps", type=positive_int, default=1500,
+                    help="control steps per episode (default 1500)")  # fmt: skip
+    bm.add_argument("--seed", type=seed_int, default=0, help="seed of the episodes (default 0)")
+    bm.add_argument("--out", required=True, help="benchmark directory")
+    bm.add_argument("--quiet", action="store_true", help="no progress bar")
+    bm.set_defaults(func=commands.benchmark)
+
+
+def _add_detect(sub) -> None:
+    specs_dir = Path(__file__).parents[1] / "apps/detection/specs"
+    specs = sorted(p.stem for p in specs_dir.glob("*.yaml"))
+    dt = sub.add_parser(
+        "detect", help="does an uncertainty signal warn of noise, attacks and novel places?",
+        description="Run (or resume) a detection spec: each network drives protocol-v2 "
+        "epochs, every method scores held-out clean frames and shifted ones (sensor noise, "
+        "attacks, novel places), and detection.csv / detection.md give AUROC, detection at "
+        "1 %% and 5 %% false alarms and FPR at 95 %% detection per (method, signal, shift, "
+        "level, direction), with intervals by epoch and across networks. Killed and rerun, "
+        "it skips what finished.",
+    )  # fmt: skip
+    dt.add_argument("spec", metavar="SPEC",
+                    help=f"a detection spec YAML file, or a built-in one: {', '.join(specs)}")  # fmt: skip
+    dt.add_argument("--out", required=True, help="study directory (results land here)")
+    dt.add_argument("--threads", type=positive_int, default=1, help="PyTorch threads")
+    dt.add_argument("--quiet", action="store_true", help="no progress bar")
+    dt.set_defaults(func=commands.detect)
