@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from activeslam.apps.detection.goals import adaptive_markdown, goals_markdown
 from activeslam.apps.detection.metrics import METRICS, Scores, across_networks, network_metrics
 from activeslam.apps.detection.shifts import FAMILIES, family_of
 
@@ -144,6 +145,11 @@ def write_detection(out: str | Path, rows: list[dict]) -> dict[str, Path]:
             "within a network, then networks]. detection.csv adds TPR at 1 % and 5 % false "
             f"alarms, FPR at 95 % detection, the t interval across networks and SNR. Metrics: "
             f"{', '.join(METRICS)}.")  # fmt: skip
-    body = "\n\n".join(markdown(rows, d) for d in DIRECTIONS)
+    parts = [
+        goals_markdown(rows),
+        adaptive_markdown(rows),
+        *(markdown(rows, d) for d in DIRECTIONS),
+    ]
+    body = "\n\n".join(p for p in parts if p)
     (out / "detection.md").write_text(f"# Detection\n\n{head}\n\n{body}\n")
     return {"csv": out / "detection.csv", "md": out / "detection.md"}
