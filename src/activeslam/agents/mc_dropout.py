@@ -88,11 +88,19 @@ class MCDropoutPolicy:
         self.action_generator = torch.Generator().manual_seed(seed)
 
     def sample_probs(self, obs) -> torch.Tensor:
-        """(T, B, A) softmax outputs of T dropout masks, in one pass over the T x B batch."""
+        """(T, B, A) softmax outputs of T dropout masks, in one pass over the T x B batch.
+
+        The layers before the first dropout see the same input under every mask: they run
+        once, and their output is repeated T times (the same masks and outputs as running
+        the repeated batch through the whole network, at less cost)."""
         x = as_observation_tensor(obs).to(next(self.actor.parameters()).device)
         batch = x.shape[0]
+        net = self.actor.net
+        first = next((i for i, m in enumerate(net) if isinstance(m, VDPDropout) and m.p > 0.0), 0)
         with torch.no_grad(), mean_only(True), dropout_sampling(self.actor, self.generator):
-            probs = self.actor(x.repeat(self.samples, *([1] * (x.dim() - 1)))).mean
+            h = net[:first](x).mean if first else x
+            h = h.repeat(self.samples, *([1] * (h.dim() - 1)))
+            probs = net[first:](h).mean
         return probs.reshape(self.samples, batch, -1)
 
     def act(self, obs, context: PolicyContext | None = None) -> ActionChoice:
