@@ -26,8 +26,10 @@ def test_identical_members_are_one_member(obs):
     a = _actor(0)
     choice = EnsemblePolicy([a, copy.deepcopy(a), copy.deepcopy(a)]).act(obs)
     with torch.no_grad(), mean_only(True):
-        want = a(obs).mean.double().numpy()
-    np.testing.assert_allclose(choice.probs, want, rtol=1e-12)
+        want = torch.softmax(a.logits_and_probs(obs)[0].mean.double(), -1).numpy()
+        float32 = a(obs).mean.double().numpy()
+    np.testing.assert_allclose(choice.probs, want, rtol=1e-12)  # float64 from the logits
+    np.testing.assert_allclose(choice.probs, float32, rtol=1e-6)  # the network's own softmax
     np.testing.assert_allclose(choice.signals["mutual_information"], 0.0, atol=1e-12)
     np.testing.assert_allclose(choice.signals["trace"], 0.0, atol=1e-15)
 

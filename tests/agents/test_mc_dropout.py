@@ -92,7 +92,8 @@ def test_refusals(det):
 
 def test_shared_prefix_gives_the_masks_and_outputs_of_the_full_repeated_pass(det, obs):
     """The layers before the first dropout run once; the result equals running the
-    T-times repeated batch through the whole network with the same generator."""
+    T-times repeated batch through the whole network with the same generator (softmax of
+    the logits in float64)."""
     from activeslam.vdp import mean_only
 
     pol = MCDropoutPolicy(det, samples=5)
@@ -100,5 +101,6 @@ def test_shared_prefix_gives_the_masks_and_outputs_of_the_full_repeated_pass(det
     fast = pol.sample_probs(obs)
     pol.reset([4, 5, 6])
     with torch.no_grad(), mean_only(True), dropout_sampling(det, pol.generator):
-        full = det(obs.repeat(5, 1, 1, 1)).mean.reshape(5, 3, -1)
+        logits = det.logits_and_probs(obs.repeat(5, 1, 1, 1))[0].mean
+    full = torch.softmax(logits.double(), -1).reshape(5, 3, -1)
     torch.testing.assert_close(fast, full, rtol=0, atol=0)

@@ -68,14 +68,16 @@ class EnsemblePolicy:
         self.generator = torch.Generator().manual_seed(seed)
 
     def member_probs(self, obs) -> torch.Tensor:
-        """(members, B, A) softmax outputs, one per member."""
+        """(members, B, A) softmax outputs, one per member, in float64 from the logits (a
+        float32 softmax rounds confident members to p = 1 exactly, and their spread to 0)."""
         x = as_observation_tensor(obs)
         out = []
         with torch.no_grad(), mean_only(True):
             for actor in self.actors:
                 with _evaluation_mode(actor):
                     device = next(actor.parameters()).device
-                    out.append(actor(x.to(device)).mean.detach().cpu())
+                    logits, _ = actor.logits_and_probs(x.to(device))
+                    out.append(torch.softmax(logits.mean.detach().cpu().double(), -1))
         return torch.stack(out)
 
     def act(self, obs, context: PolicyContext | None = None) -> ActionChoice:

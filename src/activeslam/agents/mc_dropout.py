@@ -88,7 +88,7 @@ class MCDropoutPolicy:
         self.action_generator = torch.Generator().manual_seed(seed)
 
     def sample_probs(self, obs) -> torch.Tensor:
-        """(T, B, A) softmax outputs of T dropout masks, in one pass over the T x B batch.
+        """(T, B, A) softmax outputs (float64) of T dropout masks, in one pass over the T x B batch.
 
         The layers before the first dropout see the same input under every mask: they run
         once, and their output is repeated T times (the same masks and outputs as running
@@ -100,7 +100,8 @@ class MCDropoutPolicy:
         with torch.no_grad(), mean_only(True), dropout_sampling(self.actor, self.generator):
             h = net[:first](x).mean if first else x
             h = h.repeat(self.samples, *([1] * (h.dim() - 1)))
-            probs = net[first:](h).mean
+            logits = net[first:-1](h).mean  # the last layer is the softmax
+        probs = torch.softmax(logits.double(), -1)  # float64: see EnsemblePolicy.member_probs
         return probs.reshape(self.samples, batch, -1)
 
     def act(self, obs, context: PolicyContext | None = None) -> ActionChoice:

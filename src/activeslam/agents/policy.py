@@ -21,7 +21,8 @@ Without a covariance (the deterministic actor) both are greedy.
 
 Per-frame signals (:attr:`ActionChoice.signals`): ``variance`` Sigma[a_hat, a_hat] at
 ``a_hat = argmax mu`` (the thesis's "Variance"; 0 for the deterministic actor),
-``trace`` tr Sigma (Bayesian only), ``entropy`` H(mu) = -sum_a mu_a log mu_a, and
+``trace`` tr Sigma (Bayesian only), ``entropy`` H(mu) = -sum_a mu_a log mu_a (float64,
+from the logits in :meth:`ActorPolicy.act`), and
 from the logits' Gaussian (Bayesian, :meth:`ActorPolicy.act` only) ``logit_variance``
 S[a_hat, a_hat] and ``logit_trace`` tr S; on request (:meth:`ActorPolicy.act` only)
 ``sigma_hat``, Immerkær's noise sigma of the frame the policy sees
@@ -67,6 +68,17 @@ INPUT_NOISES = (None, "immerkaer")
 THOMPSON_SALT = 0x7A0B
 """Separates a robot's Thompson-sampling stream from its other seeded streams."""
 _JITTER = 1e-9
+
+
+def _entropy(probs: torch.Tensor, logits: Gaussian | None) -> np.ndarray:
+    """H(mu) in float64. From the logits when given (mu = softmax(m), the VDP softmax's
+    mean): a float32 softmax rounds a confident frame to mu_a = 1 exactly (27 % of clean
+    circuit2 frames of the zoo's DET seed 0), where every such frame's entropy ties."""
+    if logits is not None:
+        logp = torch.log_softmax(logits.mean.detach().double(), -1)
+        return (-(logp.exp() * logp).sum(-1)).numpy()
+    mu = probs.double().clamp_min(1e-12)
+    return (-(mu * mu.log()).sum(-1)).numpy()
 
 
 def as_observation_tensor(obs) -> torch.Tensor:
@@ -161,7 +173,7 @@ class ActorPolicy:
             probs=probs.numpy(),
             variances=None if var_all is None else var_all.numpy(),
             overridden=overridden,
-            signals={**self._signals(probs, var_all), **self._logit_signals(probs, logits)},
+            signals={**self._signals(probs, var_all, logits), **self._logit_signals(probs, logits)},
         )
 
     def _actions(self, probs, var_all, logits) -> tuple[torch.Tensor, np.ndarray | None]:
@@ -211,7 +223,8 @@ class ActorPolicy:
             out["logit_trace"] = var.sum(-1).numpy()
         return out
 
-    def _signals(self, probs: torch.Tensor, var_all: torch.Tensor | None) -> dict[str, np.ndarray]:
+    def _signals(self, probs: torch.Tensor, var_all: torch.Tensor | None,
+                 logits: Gaussian | None = None) -> dict[str, np.ndarray]:  # fmt: skip
         out = {}
         if "variance" in self.signals and (var_all is not None or not self.actor.bayesian):
             if var_all is None:
@@ -220,8 +233,7 @@ class ActorPolicy:
                 a_hat = probs.argmax(-1, keepdim=True)
                 out["variance"] = var_all.gather(-1, a_hat).squeeze(-1).double().numpy()
         if "entropy" in self.signals:
-            mu = probs.double().clamp_min(1e-12)
-            out["entropy"] = (-(mu * mu.log()).sum(-1)).numpy()
+            out["entropy"] = _entropy(probs, logits)
         if "trace" in self.signals and var_all is not None:
             out["trace"] = var_all.double().sum(-1).numpy()
         return out

@@ -4,7 +4,8 @@
 method             networks  signals (per frame)
 =================  ========  =====================================================
 ``bayes-vdp``      Bayes     Sigma[a_hat, a_hat] (thesis), tr Sigma, logit variance
-                             S[a_hat, a_hat], tr S, softmax entropy H(mu)
+                             S[a_hat, a_hat], tr S (its softmax entropy is ``det-softmax``'s
+                             kind of signal, measured there)
 ``bayes-vdp-sigma`` Bayes    the same, with the input covariance sigma_hat^2 I fed to the
                              first layer (sigma_hat: Immerkaer 1996, from the frame)
 ``det-softmax``    DET       softmax entropy H(p)
@@ -25,7 +26,7 @@ from dataclasses import dataclass
 
 __all__ = ["METHODS", "Method", "method_policy"]
 
-_VDP = ("variance", "trace", "logit_variance", "logit_trace", "entropy")
+_VDP = ("variance", "trace", "logit_variance", "logit_trace")
 _SAMPLING = ("predictive_entropy", "expected_entropy", "mutual_information", "variance", "trace")
 
 
@@ -47,7 +48,7 @@ METHODS: dict[str, Method] = {
     m.name: m
     for m in (
         Method("bayes-vdp", "bayes", _VDP, ("variance", "logit_variance")),
-        Method("bayes-vdp-sigma", "bayes", _VDP[:4], ("variance",)),
+        Method("bayes-vdp-sigma", "bayes", _VDP, ("variance",)),
         Method("det-softmax", "det", ("entropy",), ("entropy",)),
         Method("mc-dropout-10", "det", _SAMPLING, ("entropy",)),
         Method("mc-dropout-30", "det", _SAMPLING, ("entropy",)),

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from activeslam.apps.detection.goals import adaptive_markdown, goals_markdown
+from activeslam.apps.detection.methods import METHODS
 from activeslam.apps.detection.metrics import METRICS, Scores, across_networks, network_metrics
 from activeslam.apps.detection.shifts import FAMILIES, family_of
 
@@ -60,6 +61,11 @@ def _with_novel_pooled(cases: dict) -> dict:
     return {**cases, "novel_all": (case, sig, epoch, np.full(len(epoch), np.nan))}
 
 
+def _signals(method: str) -> tuple[str, ...]:
+    """The signals a method's rows show: its own and sigma_hat (a score file may hold more)."""
+    return (*METHODS[method].signals, "sigma_hat") if method in METHODS else ()
+
+
 def _row_key(method: str, signal: str, case: dict, direction: str) -> tuple:
     shift = "novel" if case["kind"] == "novel" else (
         f"stealth_{case['signal']}" if case["kind"] == "stealth" else case["kind"])  # fmt: skip
@@ -74,7 +80,7 @@ def _group(found: dict, boot: int) -> dict[tuple, list]:
         neg_sig, neg_epoch = data["clean"]
         for key, (case, sig, epoch, snr) in _with_novel_pooled(data["cases"]).items():
             paired = case["kind"] != "novel"
-            for s in sig:
+            for s in (s for s in sig if s in _signals(method)):
                 sc = Scores(neg_sig[s], neg_epoch, sig[s], epoch, paired)
                 for direction in DIRECTIONS:
                     use = sc if direction == "high" else sc.reversed()
