@@ -96,7 +96,7 @@ def test_bad_spec_is_one_line_exit_2(tmp_path):
     bad.write_text("networks: {det: [builtin:det]}\nmethods: [det-softmax]\nshifts: {fog: [1]}\n")
     with pytest.raises(ConfigError, match="shifts: unknown"):
         load_detection_spec(bad)
-    r = subprocess.run([sys.executable, "-m", "activeslam", "detect", str(bad), "--out",
+    r = subprocess.run([sys.executable, "-m", "activeslam.cli", "detect", str(bad), "--out",
                         str(tmp_path / "o")], capture_output=True, text=True)  # fmt: skip
     assert r.returncode == 2
     assert len(r.stderr.strip().splitlines()) == 1 and "bad.yaml" in r.stderr
@@ -104,7 +104,7 @@ def test_bad_spec_is_one_line_exit_2(tmp_path):
 
 
 def test_report_shows_the_detection_tables_and_figures(tiny, tmp_path):
-    from activeslam.report import build_report
+    from activeslam.report.build import build_report
 
     out, _ = tiny
     page = build_report([out], tmp_path / "rep")
@@ -113,3 +113,21 @@ def test_report_shows_the_detection_tables_and_figures(tiny, tmp_path):
     assert (tmp_path / "rep" / "figures" / f"{out.name}_detection_roc.png").is_file()
     text = page.read_text()
     assert "<table>" in text and text.count("data:image/png;base64") == 2
+
+
+def test_drivers_split_a_study_and_their_scores_merge(tiny, tmp_path):
+    """A driver run alone writes exactly the score files the whole study wrote for it."""
+    out, _ = tiny
+    part = tmp_path / "part"
+    run_detection("tiny", part, progress=False, drivers=["det-0"])
+    mine = sorted(p.relative_to(part) for p in (part / "scores").rglob("*.npz"))
+    theirs = sorted(p.relative_to(out) for p in (out / "scores").rglob("*.npz")
+                    if "/det-0/" in p.as_posix())  # fmt: skip
+    assert mine == theirs and mine
+    for rel in mine:
+        a, b = np.load(part / rel), np.load(out / rel)
+        for k in a.files:
+            np.testing.assert_array_equal(a[k], b[k])
+    r = subprocess.run([sys.executable, "-m", "activeslam.cli", "detect", "tiny", "--out",
+                        str(tmp_path / "o"), "--drivers", "bayes-9"], capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 2 and "bayes-9" in r.stderr and not (tmp_path / "o").exists()

@@ -296,9 +296,15 @@ def benchmark(args: argparse.Namespace) -> int:
 
 def detect(args: argparse.Namespace) -> int:
     from activeslam.apps.detection import load_detection_spec, run_detection
+    from activeslam.apps.detection.run import drivers
 
-    load_detection_spec(args.spec)  # a bad spec fails before the output dir is made
-    outcome = run_detection(args.spec, args.out, threads=args.threads, progress=not args.quiet)
+    spec = load_detection_spec(args.spec)  # a bad spec fails before the output dir is made
+    only = None if args.drivers is None else [d.strip() for d in args.drivers.split(",")]
+    valid = [d.name for d in drivers(spec)]
+    if only is not None and not set(only) <= set(valid):
+        raise ConfigError(f"--drivers: unknown {sorted(set(only) - set(valid))}; valid: {valid}")
+    outcome = run_detection(args.spec, args.out, threads=args.threads, progress=not args.quiet,
+                            drivers=only)  # fmt: skip
     names = ", ".join(p.name for p in outcome.files.values())
     print(f"{outcome.drivers} drivers, {outcome.rows} rows; in {outcome.out}: {names}")
     return 0

@@ -358,5 +358,8 @@ def _add_detect(sub) -> None:
                     help=f"a detection spec YAML file, or a built-in one: {', '.join(specs)}")  # fmt: skip
     dt.add_argument("--out", required=True, help="study directory (results land here)")
     dt.add_argument("--threads", type=positive_int, default=1, help="PyTorch threads")
+    dt.add_argument("--drivers", default=None, metavar="NAMES",
+                    help="run only these drivers (comma-separated, e.g. bayes-3,det-ensemble): "
+                    "to split a study over processes, then merge their scores/ directories")  # fmt: skip
     dt.add_argument("--quiet", action="store_true", help="no progress bar")
     dt.set_defaults(func=commands.detect)

@@ -27,9 +27,11 @@ class DetectionOutcome:
     files: dict[str, Path]
 
 
-def run_detection(spec, out, *, threads: int = 1, progress: bool = True) -> DetectionOutcome:
+def run_detection(spec, out, *, threads: int = 1, progress: bool = True,
+                  drivers=None) -> DetectionOutcome:  # fmt: skip
     """Run (or resume) the detection spec ``spec`` (a path or built-in name) into ``out``,
-    then write ``detection.csv``, ``detection.md`` and the figures."""
+    then write ``detection.csv``, ``detection.md`` and the figures from every score there.
+    ``drivers``: run only these drivers (names such as ``bayes-3``, ``det-ensemble``)."""
     import yaml
 
     from activeslam.apps.detection.figures import roc_figure, snr_figure
@@ -42,7 +44,7 @@ def run_detection(spec, out, *, threads: int = 1, progress: bool = True) -> Dete
     with RunLock(out, "detect") as locked:
         root = Path(locked).resolve()
         (root / "spec.yaml").write_text(yaml.safe_dump(to_dict(parsed), sort_keys=False))
-        ds = run_drivers(root, parsed, threads=threads, progress=progress)
+        ds = run_drivers(root, parsed, threads=threads, progress=progress, only=drivers)
         rows = detection_rows(root, boot=parsed.bootstrap)
         files = write_detection(root, rows)
         (root / "figures").mkdir(exist_ok=True)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,6 +32,7 @@ from activeslam.apps.detection.methods import METHODS, Method, method_policy
 from activeslam.apps.detection.scoring import score_frames
 from activeslam.apps.detection.shifts import Shift, apply_shift
 from activeslam.apps.detection.spec import DetectionSpec
+from activeslam.errors import ConfigError
 from activeslam.seeding import derive_seed
 
 __all__ = ["Driver", "drivers", "run_drivers", "NOVEL_EPOCH0"]
@@ -182,16 +184,23 @@ def run_driver(out: Path, spec: DetectionSpec, driver: Driver, models: _Models, 
 
 
 def run_drivers(out: str | Path, spec: DetectionSpec, *, threads: int = 1,
-                progress: bool = True) -> list[Driver]:  # fmt: skip
-    """Run every driver of ``spec`` into ``out`` (resumable); returns the drivers."""
+                progress: bool = True, only: Sequence[str] | None = None) -> list[Driver]:  # fmt: skip
+    """Run every driver of ``spec`` (or those named in ``only``) into ``out`` (resumable);
+    returns the drivers run. Drivers are independent: a study may be split over processes
+    or machines with ``only`` and their ``scores/`` directories merged."""
     out = Path(out)
     torch.set_num_threads(threads)
     models = _Models(spec)
     ds = drivers(spec)
+    if only is not None:
+        unknown = sorted(set(only) - {d.name for d in ds})
+        if unknown:
+            raise ConfigError(f"--drivers: unknown {unknown}; valid: {[d.name for d in ds]}")
+        ds = [d for d in ds if d.name in set(only)]
     (out / "networks.json").write_text(json.dumps(
         {d.name: [spec.networks[d.family][k] for k in
                   ([d.index] if d.index is not None else range(len(spec.networks[d.family])))]
-         for d in ds}, indent=2) + "\n")  # fmt: skip
+         for d in drivers(spec)}, indent=2) + "\n")  # fmt: skip
     total = sum(len(spec.cases(d.family)) for d in ds)
     with tqdm(total=total, desc="detect", unit="case", disable=not progress) as bar:
         for d in ds:
