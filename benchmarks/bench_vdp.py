@@ -3,6 +3,7 @@
     python benchmarks/bench_vdp.py [--quick] [--threads 2] [--clock wall|cpu]
         [--allocator tuned|default] [--variants fuse=off,conv=grouped,elu=autograd]
         [--mc-table] [--ab-internals [--rounds 9]]
+        [--sampling [--frames 128] [--reference-samples 300] [--rounds 15]]
 
 Figures (milliseconds, medians over repeats):
 
@@ -26,6 +27,23 @@ recorded in benchmarks/results/vdp.jsonl).
 ``--allocator tuned`` (default) runs under :func:`activeslam.allocator.tune_allocator`, as
 the CLI does (training, evaluation and its workers); ``default`` keeps glibc's settings (a
 library user's script that does not call it).
+``--sampling`` runs, instead, the cost of VDP's variance against sampling
+(:func:`sampling_benchmark`), on the trained zoo actors ``zoo/bayes/seed0`` and its DET
+twin ``zoo/det/seed0`` and ``--frames`` real circuit2 frames (``collect_frames`` of
+benchmarks/vdp_accuracy.py: ten robots from seeded random spawns, driven greedily by the
+Bayes actor, every 4th step kept). References per frame, with a_hat = argmax of the
+reference mean: Var[p_a_hat] and tr Var[p] of a Monte Carlo over ``--reference-samples``
+weight draws (``activeslam.vdp.monte_carlo``) of the Bayes actor, and of as many MC-dropout
+masks of the DET actor (``MCDropoutPolicy``'s computation); softmax in float64 throughout.
+Estimators: ``det`` (the DET forward, the time baseline, no variance), ``vdp`` (one VDP
+forward), ``mc10``/``mc30`` (weight MC with T draws) against the weight reference; ``mcdropout10``/``mcdropout30`` (MC dropout with T
+masks on the DET actor: a different network's uncertainty) against the dropout reference.
+Each gets ms at batch 1 and 16 (medians over ``--rounds`` interleaved rounds), the ratio to
+``det`` at batch 16, the median over frames of |v - v_ref| / v_ref of Var[p_a_hat] (and of
+tr Var[p]) and the Spearman correlation over frames of Var[p_a_hat]; an MC estimator's
+errors are the mean over up to 10 disjoint T-draw blocks of a second, independent pool.
+``mc_error_by_T``: the weight-MC error at T in ``ERROR_GRID``, from which the headline
+(printed before the JSON line) takes the T that matches VDP's error.
 The last line printed is one JSON object with all figures (with ``--ab-internals``: one
 line per comparison).
 """
@@ -34,14 +52,18 @@ from __future__ import annotations
 
 import argparse
 import copy
+import importlib.util
 import json
+import math
 import statistics
 import time
+from pathlib import Path
 
 import torch
 import torch.nn.functional as F
 
 from activeslam.allocator import add_allocator_option, apply_allocator_option
+from activeslam.seeding import derive_seed
 from activeslam.vdp import (
     VDPELU,
     Gaussian,
@@ -585,6 +607,301 @@ def mc_table(n: int = 200_000) -> str:
     return "\n".join(lines)
 
 
+# -- cost against sampling (--sampling): VDP, weight MC and MC dropout, trained actors ----
+BAYES_CHECKPOINT = "src/activeslam/models/zoo/bayes/seed0"
+DET_CHECKPOINT = "src/activeslam/models/zoo/det/seed0"
+ERROR_GRID = (2, 3, 5, 10, 30, 100)
+"""Sample counts T whose weight-MC variance error is measured to find the T matching VDP's."""
+MAX_BLOCKS = 10
+"""An MC estimator's error: the mean over up to this many disjoint T-draw blocks."""
+DROPOUT_CHUNK = 10
+"""Masks per pass when drawing the MC-dropout reference and pool (memory)."""
+
+
+def _accuracy_module():
+    """benchmarks/vdp_accuracy.py (for its frame collector), loaded by path."""
+    path = Path(__file__).with_name("vdp_accuracy.py")
+    spec = importlib.util.spec_from_file_location("vdp_accuracy", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _vdp_var(actor, x: torch.Tensor) -> torch.Tensor:
+    """(B, A) diagonal of VDP's Sigma, the softmax applied in float64 to the logits'
+    Gaussian (as benchmarks/vdp_accuracy.py: the first-order rule, not float32's floor)."""
+    with torch.no_grad():
+        logits = actor.net[:-1](x)
+        probs = actor.net[-1](Gaussian(logits.mean.double(), cov=logits.cov.double()))
+    return probs.cov.diagonal(dim1=-2, dim2=-1)
+
+
+def _weight_draws(actor, x: torch.Tensor, n: int, gen: torch.Generator) -> torch.Tensor:
+    """(n, B, A) float64 action probabilities, one weight-posterior draw each."""
+    from activeslam.vdp.monte_carlo import monte_carlo
+
+    with torch.no_grad():
+        return torch.softmax(monte_carlo(actor.net[:-1], x, n, gen).double(), -1)
+
+
+def _dropout_draws(actor, x: torch.Tensor, n: int, gen: torch.Generator, chunk: int = 0):
+    """(n, B, A) float64 probabilities of ``n`` MC-dropout masks from
+    :meth:`MCDropoutPolicy.sample_probs` itself (dropout on, the rest in eval mode, the
+    layers before the first dropout once, the softmax in float64 on the logits), masks
+    drawn from ``gen``; ``chunk`` masks per pass (0: all in one)."""
+    from activeslam.agents import MCDropoutPolicy
+
+    parts, left, chunk = [], n, chunk or n
+    while left > 0:
+        k = min(left, chunk)
+        policy = MCDropoutPolicy(actor, samples=max(k, 2))
+        policy.generator = gen
+        parts.append(policy.sample_probs(x)[:k])
+        left -= k
+    return torch.cat(parts)
+
+
+def _reference(draws: torch.Tensor) -> dict:
+    """a_hat = argmax of the draws' mean, Var[p_a_hat] and tr Var[p] per frame."""
+    var = draws.var(0)
+    a = draws.mean(0).argmax(-1)
+    return {"a": a, "var": var[torch.arange(len(a)), a], "trace": var.sum(-1)}
+
+
+def _errors(var: torch.Tensor, ref: dict) -> dict:
+    """Median |v - v_ref| / v_ref over frames (v_ref > 0) of Var[p_a_hat] and tr Var[p];
+    Spearman rank correlation over frames of Var[p_a_hat]."""
+    from scipy.stats import spearmanr
+
+    v = var[torch.arange(len(ref["a"])), ref["a"]]
+    out = {}
+    for key, est, r in (("var", v, ref["var"]), ("trace", var.sum(-1), ref["trace"])):
+        keep = r > 0
+        out[f"{key}_rel_err_median"] = ((est - r).abs()[keep] / r[keep]).median().item()
+    constant = bool((v == v[0]).all() or (ref["var"] == ref["var"][0]).all())
+    rho = math.nan if constant else float(spearmanr(v.numpy(), ref["var"].numpy()).statistic)
+    out["spearman"] = rho if math.isfinite(rho) else None
+    return out
+
+
+def _block_errors(pool: torch.Tensor, t: int, ref: dict) -> dict:
+    """Errors of T = ``t`` draw estimates, averaged over disjoint blocks of ``pool``."""
+    n = min(len(pool) // t, MAX_BLOCKS)
+    blocks = [_errors(pool[i * t : (i + 1) * t].var(0), ref) for i in range(n)]
+    out: dict = {"repeats": len(blocks)}
+    for k in blocks[0]:
+        vals = [b[k] for b in blocks if b[k] is not None]
+        out[k] = statistics.fmean(vals) if vals else None
+    return out
+
+
+def _sampling_errors(bayes, det, x, reference: int, ts, grid, seed: int) -> dict:
+    """Each estimator's errors against its reference (weight MC for VDP and mcT; MC
+    dropout of ``reference`` masks for mcdropoutT) and the weight-MC error at each T of
+    ``grid``; the MC pools are independent of the references."""
+    gens = [torch.Generator().manual_seed(derive_seed(seed, k)) for k in (1, 2, 3, 4)]
+    ref_w = _reference(_weight_draws(bayes, x, reference, gens[0]))
+    pool_w = _weight_draws(bayes, x, max(reference, *ts), gens[1])
+    ref_d = _reference(_dropout_draws(det, x, reference, gens[2], DROPOUT_CHUNK))
+    pool_d = _dropout_draws(det, x, max(reference, *ts), gens[3], DROPOUT_CHUNK)
+    out = {"vdp": _errors(_vdp_var(bayes, x), ref_w)}
+    for t in ts:
+        out[f"mc{t}"] = _block_errors(pool_w, t, ref_w)
+        out[f"mcdropout{t}"] = _block_errors(pool_d, t, ref_d)
+    by_t = {str(t): _block_errors(pool_w, t, ref_w) for t in grid if t <= len(pool_w)}
+    refs = {
+        name: {"var_median": r["var"].median().item(), "trace_median": r["trace"].median().item()}
+        for name, r in (("weight_mc", ref_w), ("dropout_mc", ref_d))
+    }
+    return {"estimators": out, "mc_error_by_T": by_t, "reference": refs}
+
+
+def _calibrated_medians(steps: dict, rounds: int, clock, target_ms: float = 20.0) -> dict:
+    """Median ms per call of each step over ``rounds`` interleaved rounds (order reversed
+    every other round); each step repeated within a round to last about ``target_ms``."""
+    inner = {}
+    for k, fn in steps.items():
+        fn()
+        t0 = clock()
+        fn()
+        inner[k] = max(1, math.ceil(target_ms / max((clock() - t0) * 1e3, 1e-3)))
+    times: dict = {k: [] for k in steps}
+    keys = list(steps)
+    for r in range(rounds):
+        for k in keys if r % 2 == 0 else keys[::-1]:
+            t0 = clock()
+            for _ in range(inner[k]):
+                steps[k]()
+            times[k].append((clock() - t0) / inner[k] * 1e3)
+    return {k: statistics.median(v) for k, v in times.items()}
+
+
+def _sampling_steps(bayes, det, x: torch.Tensor, ts) -> dict:
+    """``{(estimator, batch): step}``: each estimator's per-frame variances on ``x``."""
+    gen = torch.Generator().manual_seed(0)
+
+    def weight_mc(xb, t):
+        return lambda: _weight_draws(bayes, xb, t, gen).var(0)
+
+    def dropout_mc(xb, t):
+        return lambda: _dropout_draws(det, xb, t, gen).var(0)
+
+    steps: dict = {}
+    for batch in (1, 16):
+        xb = x[:batch].repeat(-(-batch // len(x)), 1, 1, 1)[:batch]
+        steps["det", batch] = _frozen_step(det, xb)
+        steps["vdp", batch] = lambda xb=xb: _vdp_var(bayes, xb)
+        for t in ts:
+            steps[f"mc{t}", batch] = weight_mc(xb, t)
+            steps[f"mcdropout{t}", batch] = dropout_mc(xb, t)
+    return steps
+
+
+def _matching_t(by_t: dict, err: float) -> tuple[float, str]:
+    """The T at which the weight-MC error reaches ``err``: log-log interpolation between
+    the measured T (error ~ T^-1/2 beyond the last), and a note on how it was found."""
+    pts = sorted((int(t), e["var_rel_err_median"]) for t, e in by_t.items())
+    if err >= pts[0][1]:
+        return float(pts[0][0]), f"VDP's error is above even T = {pts[0][0]}'s ({pts[0][1]:.3g})"
+    for (t0, e0), (t1, e1) in zip(pts, pts[1:], strict=False):
+        if e1 <= err <= e0:
+            f = math.log(e0 / err) / math.log(e0 / e1) if e0 > e1 else 1.0
+            return t0 * (t1 / t0) ** f, f"log-log interpolation between T = {t0} and {t1}"
+    t_last, e_last = pts[-1]
+    return t_last * (e_last / err) ** 2, f"extrapolated beyond T = {t_last} as error ~ T^-1/2"
+
+
+def _headline(res: dict, ts) -> str:
+    """The sentence printed before the JSON line (ratios at batch 16)."""
+    vdp = res["vdp"]
+    z, how = _matching_t(res["mc_error_by_T"], vdp["var_rel_err_median"])
+    zi = max(2, round(z))
+    if f"mc{zi}" in res:
+        ms, cost = res[f"mc{zi}"]["ms_b16"], "measured"
+    else:  # linear in T through the two timed MC estimators
+        (ta, ma), (tb, mb) = [(t, res[f"mc{t}"]["ms_b16"]) for t in (min(ts), max(ts))]
+        ms, cost = ma + (mb - ma) * (zi - ta) / max(tb - ta, 1), "cost linear in T from mc timings"
+    w = ms / res["det"]["ms_b16"]
+    text = (
+        f"VDP costs {vdp['ratio_to_det_b16']:.2f}x a deterministic forward for a median "
+        f"variance error of {vdp['var_rel_err_median']:.3f}; weight sampling needs "
+        f"T = {zi} ({w:.1f}x the cost) for the same error ({how}; {cost}; batch 16)"
+    )
+    e10 = res["mc_error_by_T"].get("10", {}).get("var_rel_err_median")
+    if e10 is not None and vdp["var_rel_err_median"] > e10:
+        text += f". VDP's error is worse than even mc10's ({e10:.3f})"
+    t_min = min(res["mc_error_by_T"], key=int)
+    s_min = res["mc_error_by_T"][t_min]["spearman"]
+    if None not in (vdp["spearman"], s_min) and vdp["spearman"] < s_min:
+        text += (f"; its Spearman rank correlation ({vdp['spearman']:.2f}) is below even "
+                 f"T = {t_min}'s ({s_min:.2f})")  # fmt: skip
+    return text + "."
+
+
+def _estimator_row(name: str, ms: dict, errors: dict) -> dict:
+    e = errors.get(name, {})
+    against = "dropout_mc" if name.startswith("mcdropout") else "weight_mc"
+    return {
+        "ms_b1": round(ms[name, 1], 3),
+        "ms_b16": round(ms[name, 16], 3),
+        "ratio_to_det_b16": round(ms[name, 16] / ms["det", 16], 2),
+        "var_rel_err_median": e.get("var_rel_err_median"),
+        "trace_rel_err_median": e.get("trace_rel_err_median"),
+        "spearman": e.get("spearman"),
+        "repeats": e.get("repeats"),
+        "against": None if name == "det" else against,
+    }
+
+
+def sampling_benchmark(
+    frames=128, reference=300, ts=(10, 30), grid=ERROR_GRID, rounds=15, seed=0, clock="wall"
+) -> dict:
+    """Cost against sampling (module docstring, ``--sampling``): one dict, with headline."""
+    from activeslam.agents.trainer import load_actor
+
+    t_start = time.perf_counter()
+    root = Path(__file__).resolve().parents[1]
+    bayes, det = load_actor(root / BAYES_CHECKPOINT), load_actor(root / DET_CHECKPOINT)
+    x = _accuracy_module().collect_frames(bayes, frames, seed)
+    errs = _sampling_errors(bayes, det, x, reference, ts, grid, seed)
+    timer = time.process_time if clock == "cpu" else time.perf_counter
+    ms = _calibrated_medians(_sampling_steps(bayes, det, x, ts), rounds, timer)
+    res: dict = {
+        "benchmark": "bench_vdp_sampling",
+        "bayes_net": BAYES_CHECKPOINT,
+        "det_net": DET_CHECKPOINT,
+        "frames": len(x),
+        "reference_samples": reference,
+        "seed": seed,
+        "rounds": rounds,
+        "clock": clock,
+        "threads": torch.get_num_threads(),
+        "torch": torch.__version__,
+    }
+    for name in ["det", "vdp", *(f"{k}{t}" for t in ts for k in ("mc", "mcdropout"))]:
+        res[name] = _estimator_row(name, ms, errs["estimators"])
+    res["mc_error_by_T"], res["reference"] = errs["mc_error_by_T"], errs["reference"]
+    res["headline"] = _headline(res, ts)
+    res["seconds"] = round(time.perf_counter() - t_start, 1)
+    return _round_floats(res)
+
+
+def _round_floats(d):
+    if isinstance(d, dict):
+        return {k: _round_floats(v) for k, v in d.items()}
+    return float(f"{d:.4g}") if isinstance(d, float) else d
+
+
+def _main_sampling(args, allocator: str) -> None:
+    """``--sampling``: a Markdown table, the headline, then the JSON line."""
+    if args.frames < 3 or args.reference_samples < 30:
+        raise SystemExit("--sampling needs --frames >= 3 and --reference-samples >= 30")
+    rounds = 15 if args.rounds is None else args.rounds
+    res = sampling_benchmark(args.frames, args.reference_samples, rounds=rounds, clock=args.clock)
+    print(sampling_table(res))
+    print(res["headline"])
+    print(json.dumps({**res, "allocator": allocator}))
+
+
+def sampling_table(res: dict) -> str:
+    """The estimators as a Markdown table (docs/vdp.md)."""
+    keys = ("ms_b1", "ms_b16", "ratio_to_det_b16", "var_rel_err_median",
+            "trace_rel_err_median", "spearman", "against")  # fmt: skip
+    lines = [
+        "| estimator | ms b1 | ms b16 | / det (b16) | median rel err Var[p_a_hat] | "
+        "median rel err tr Var[p] | Spearman | against |",
+        "|" + "---|" * 8,
+    ]
+    for name, e in res.items():
+        if isinstance(e, dict) and "ms_b16" in e:
+            cells = ["-" if e[k] is None else f"{e[k]:.3g}" if isinstance(e[k], float)
+                     else str(e[k]) for k in keys]  # fmt: skip
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _add_sampling_options(parser: argparse.ArgumentParser) -> None:
+    """``--rounds`` (shared with ``--ab-internals``) and the ``--sampling`` options."""
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=None,
+        help="--ab-internals rounds (>= 5, default 9); --sampling (default 15)",
+    )
+    parser.add_argument(
+        "--sampling",
+        action="store_true",
+        help="cost of VDP's variance against MC sampling, trained actors",
+    )
+    parser.add_argument("--frames", type=int, default=128, help="--sampling frames")
+    parser.add_argument(
+        "--reference-samples",
+        type=int,
+        default=300,
+        help="--sampling: draws of the MC references (and of the MC pools)",
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="few repeats (smoke run)")
@@ -609,11 +926,14 @@ def main() -> None:
         help="A/B each private PyTorch internal against its public equivalent instead "
         "(one JSON line each; --clock cpu recommended, with --threads 1)",
     )
-    parser.add_argument("--rounds", type=int, default=9, help="--ab-internals rounds (>= 5)")
+    _add_sampling_options(parser)
     args = parser.parse_args()
     allocator = apply_allocator_option(args.allocator)
     torch.set_num_threads(args.threads)
+    if args.sampling:
+        return _main_sampling(args, allocator)
     if args.ab_internals:
+        args.rounds = 9 if args.rounds is None else args.rounds
         if args.rounds < 5:
             parser.error("--rounds must be >= 5")
         for line in ab_internals(args.rounds, args.clock):
