@@ -1,10 +1,15 @@
-"""``activeslam explore``: drive one robot with a reference policy while SLAM runs.
+"""``activeslam explore``: drive one robot with a policy while SLAM runs.
 
-Agents (thesis actions: 0 forward, 1 left, 2 right; :mod:`activeslam.policy`):
-``frontier`` (:class:`~activeslam.policy.FrontierPolicy` on the SLAM map), ``forward``
-(always action 0) and ``random`` (uniform actions from a seeded generator).
+Agents (thesis actions: 0 forward, 1 left, 2 right; :mod:`activeslam.policy`): the
+baselines ``frontier`` (:class:`~activeslam.policy.FrontierPolicy` on the SLAM map),
+``forward`` (always action 0) and ``random`` (uniform actions from a seeded generator),
+or a trained network: a checkpoint directory (with ``meta.json``) or ``builtin:NAME``
+(a directory under the package's ``models/``), which acts greedily (``argmax mu``) on
+the depth frames of the camera it was trained with, as in ``activeslam benchmark``
+(:mod:`activeslam.apps.benchmark.policies`). Only the frontier agent stops early.
 
-The robot runs in :class:`~activeslam.envs.ActiveSLAMVectorEnv` (one robot, LiDAR only)
+The robot runs in :class:`~activeslam.envs.ActiveSLAMVectorEnv` (one robot; LiDAR only
+for a baseline, LiDAR for SLAM and depth frames for a network)
 with ``on_collision="respawn"``: on a collision (the thesis rule, any true LiDAR range
 < 0.21 m) it is put back at the spawn, as in the thesis, and SLAM is told the known
 pose: :meth:`ActiveSlam.relocate` starts a new trajectory segment in the *same* graph
@@ -33,7 +38,7 @@ from activeslam.slam import metrics
 from activeslam.slam.active_slam import SlamConfig
 from activeslam.world import World, load_world, map_from_world, write_map
 
-__all__ = ["AGENTS", "episode_picture", "explore_episode", "run_explore"]
+__all__ = ["AGENTS", "episode_picture", "explore_episode", "resolve_agent", "run_explore"]
 
 AGENTS = BASELINES
 COVERAGE_EVERY = 50
@@ -42,12 +47,33 @@ FILES = {"gt": "traj_gt.tum", "slam": "traj_slam.tum", "odom": "traj_odom.tum",
          "map": "map.yaml", "picture": "explore.png"}  # fmt: skip
 
 
-def _make_env(world: World, steps: int, slam_config: SlamConfig | None):
+def resolve_agent(agent: str) -> str | None:
+    """None for a baseline, else the agent's checkpoint directory; a one-line
+    :class:`ConfigError` naming ``--agent`` and the baselines if it is neither."""
+    if agent in AGENTS:
+        return None
+    from activeslam.apps.benchmark.policies import checkpoint_dir
+
+    return checkpoint_dir(agent, "--agent")
+
+
+def _load_agent(agent: str, checkpoint: str | None):
+    """(policy, camera): a baseline (camera None, LiDAR only) or a greedy network."""
+    if checkpoint is None:
+        return make_baseline(agent), None
+    from activeslam.apps.benchmark.policies import BenchPolicy, make_policy, network_camera
+
+    return make_policy(BenchPolicy(agent, (checkpoint,), (agent,)), 0), network_camera(checkpoint)
+
+
+def _make_env(world: World, steps: int, slam_config: SlamConfig | None, camera=None):
+    """One respawning robot; LiDAR only (``camera`` None) or depth frames of ``camera``."""
     from activeslam.envs import ActiveSLAMVectorEnv
     from activeslam.sim import SimConfig
 
+    sim = SimConfig(render_depth=False) if camera is None else SimConfig(camera=camera)
     return ActiveSLAMVectorEnv(
-        1, world=world, obs="lidar", sim=SimConfig(render_depth=False),
+        1, world=world, obs="lidar" if camera is None else "depth", sim=sim,
         spawn="fixed" if world.spawns else "random", on_collision="respawn",
         max_episode_steps=steps, coverage_interval=0, slam=slam_config or SlamConfig(),
     )  # fmt: skip
@@ -89,20 +115,24 @@ def run_explore(
 ) -> ExplorationResult:
     """Explore ``world`` for up to ``steps`` steps with ``agent``; write DIR files; return the result.
 
+    ``agent``: a baseline name, a checkpoint directory or ``builtin:NAME`` (module docstring).
     ``stop_when_done``: the frontier agent stops early when no frontier is left.
-    ``record``: also write the run's ROS 2 topics to this MCAP file (docs/ros.md).
+    ``record``: also write the run's ROS 2 topics to this MCAP file (docs/ros.md; baselines).
     """
-    if agent not in AGENTS:
-        raise ConfigError(f"--agent {agent!r}: expected one of {list(AGENTS)}")
+    checkpoint = resolve_agent(agent)
     if steps < 1:
         raise ConfigError(f"--steps must be >= 1, got {steps}")
+    if record is not None and checkpoint is not None:
+        raise ConfigError("--record: only with a baseline --agent (the recording needs LiDAR "
+                          "observations; a network's are depth frames)")  # fmt: skip
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     w = load_world(world)
-    env = _make_env(w, steps, slam_config)
-    result, log = explore_episode(env, make_baseline(agent), agent, str(world), steps, seed,
-                                  stop_when_done=stop_when_done, progress=progress,
-                                  record=record)  # fmt: skip
+    policy, camera = _load_agent(agent, checkpoint)
+    env = _make_env(w, steps, slam_config, camera)
+    result, log = explore_episode(env, policy, agent, str(world), steps, seed,
+                                  stop_when_done=stop_when_done and checkpoint is None,
+                                  progress=progress, record=record)  # fmt: skip
     _write_files(out, env, log, result)
     env.close()
     return result

@@ -43,9 +43,10 @@ def world_render(args: argparse.Namespace) -> int:
 
 
 def explore(args: argparse.Namespace) -> int:
-    from activeslam.apps.explore import run_explore
+    from activeslam.apps.explore import resolve_agent, run_explore
     from activeslam.results import to_json
 
+    resolve_agent(args.agent)  # a bad --agent fails before --out is made
     if args.record:
         from activeslam.ros.record import check_path
 

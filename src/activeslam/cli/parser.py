@@ -111,8 +111,11 @@ def _add_world_and_explore(sub, default_world: str, world_help: str) -> None:
     render.add_argument("--seed", type=seed_int, default=0, help="sensor-noise seed")
     render.set_defaults(func=commands.world_render)
 
-    explore = sub.add_parser("explore", help="explore a world with a simple policy and SLAM")
-    explore.add_argument("--agent", choices=["random", "forward", "frontier"], default="frontier")
+    explore = sub.add_parser("explore", help="explore a world with a policy and SLAM")
+    explore.add_argument("--agent", default="frontier", metavar="AGENT",
+                         help="a baseline (frontier, the default, random, forward) or a trained "
+                         "network: a checkpoint directory or builtin:NAME (greedy, on the depth "
+                         "camera of its training config)")  # fmt: skip
     explore.add_argument("--world", default=default_world, metavar="WORLD", help=world_help)
     add_model_path(explore)
     explore.add_argument(

@@ -23,7 +23,7 @@ from pathlib import Path
 from activeslam.errors import ConfigError
 from activeslam.policy import BASELINES, make_baseline
 
-__all__ = ["BenchPolicy", "make_policy", "network_camera", "parse_policies"]
+__all__ = ["BenchPolicy", "checkpoint_dir", "make_policy", "network_camera", "parse_policies"]
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
 """The package's shipped networks (``builtin:NAME``)."""
@@ -89,6 +89,12 @@ def _resolve(net: str, raw: str, where: str) -> str:
     """A network's checkpoint directory, or a one-line error naming the item."""
     if not net:
         raise ConfigError(f"{where}: {raw!r}: an empty network")
+    return checkpoint_dir(net, where)
+
+
+def checkpoint_dir(net: str, where: str) -> str:
+    """The checkpoint directory of ``net`` (a directory or ``builtin:NAME``), resolved; a
+    one-line error naming ``where`` and the baselines if it has no ``meta.json``."""
     path = MODELS / net.removeprefix("builtin:") if net.startswith("builtin:") else Path(net)
     if not (path / "meta.json").is_file():
         raise ConfigError(
