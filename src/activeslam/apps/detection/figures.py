@@ -69,7 +69,7 @@ def roc_figure(out: str | Path, path: str | Path) -> Path:
                 ax.set_ylabel(f"{shift}\nTPR", fontsize=8)
             if i == len(ROC_SHIFTS) - 1:
                 ax.set_xlabel("FPR", fontsize=8)
-            if j == len(SHOWN) - 1 and len(ax.lines) > 1:
+            if len(ax.lines) > 1 and not any(a.get_legend() for a in axes[i]):
                 ax.legend(fontsize=6, title="level", title_fontsize=6, loc="lower right")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
