@@ -39,3 +39,12 @@ def test_adaptive_table_compares_stealth_with_pgd_at_equal_eps():
     assert "| bayes-vdp | variance | 0.1 | 0.80" in md and "-0.25" in md
     assert "entropy" not in md
     assert goals_markdown([]) == "" and adaptive_markdown([]) == ""
+
+
+def test_world_labels_of_novel_places():
+    from activeslam.apps.detection.tables import world_label
+
+    assert world_label("house") == "house"
+    assert world_label("procedural:100000") == "procedural:100000"
+    assert world_label("/data/maps/turtlebot3_world/map.yaml") == "turtlebot3_world"
+    assert world_label("worlds/turtlebot3_dqn_stage4.world") == "turtlebot3_dqn_stage4"

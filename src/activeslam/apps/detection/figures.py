@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from activeslam.apps.detection.tables import load_scores
+from activeslam.apps.detection.tables import load_scores, world_label
 
 __all__ = ["SHOWN", "roc_figure", "snr_figure"]
 
@@ -40,7 +40,7 @@ def _pooled(found, method: str, signal: str, shift: str):
             name = f"stealth_{case['signal']}" if case["kind"] == "stealth" else case["kind"]
             if name != shift:
                 continue
-            level = case["world"] if shift == "novel" else f"{case['level']:g}"
+            level = world_label(case["world"]) if shift == "novel" else f"{case['level']:g}"
             neg, pos = out.setdefault(level, ([], []))
             neg.append(data["clean"][0][signal])
             pos.append(sig[signal])

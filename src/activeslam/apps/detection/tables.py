@@ -66,10 +66,19 @@ def _signals(method: str) -> tuple[str, ...]:
     return (*METHODS[method].signals, "sigma_hat") if method in METHODS else ()
 
 
+def world_label(world: str) -> str:
+    """A world's name in the tables: a built-in or procedural name as is, a file by its
+    stem (its folder's name for a map file called ``map``)."""
+    if "/" not in world:
+        return world
+    path = Path(world)
+    return path.parent.name if path.stem == "map" else path.stem
+
+
 def _row_key(method: str, signal: str, case: dict, direction: str) -> tuple:
     shift = "novel" if case["kind"] == "novel" else (
         f"stealth_{case['signal']}" if case["kind"] == "stealth" else case["kind"])  # fmt: skip
-    level = case["world"] if case["kind"] == "novel" else f"{case['level']:g}"
+    level = world_label(case["world"]) if case["kind"] == "novel" else f"{case['level']:g}"
     return method, signal, family_of(case["kind"]), shift, level, direction
 
 
