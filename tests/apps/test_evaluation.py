@@ -107,7 +107,7 @@ def test_signal_aurocs(tiny_checkpoints):
     bay, runs = evaluate_runs(tiny_checkpoints["bayes"], cfg)
     for s in bay.levels:
         assert set(s.signal_auroc) == {"variance", "entropy", "trace", "logit_variance",
-                                       "logit_trace"}  # fmt: skip
+                                       "logit_trace", "sigma_hat"}  # fmt: skip
         # the variance signal is the monitor's
         assert s.signal_auroc["variance"] == pytest.approx(s.monitor.auroc)
     _, held = split_clean(runs[0], runs[0].frame_signals["trace"])
@@ -116,7 +116,9 @@ def test_signal_aurocs(tiny_checkpoints):
     )
     assert set(bay.levels[0].signal_auroc.values()) == {0.5}
     det, runs = evaluate_runs(tiny_checkpoints["det"], cfg)
-    assert all(set(s.signal_auroc) == {"entropy"} for s in det.levels)
+    assert all(set(s.signal_auroc) == {"entropy", "sigma_hat"} for s in det.levels)
+    # sigma_hat is Immerkaer's estimate of the frame seen: sigma = 0.5 m noise is plain
+    assert det.levels[1].signal_auroc["sigma_hat"] > 0.99
     h = runs[1].frame_signals["entropy"]
     assert h.shape == runs[1].frame_variance.shape
     assert np.all((h >= 0) & (h <= np.log(3) + 1e-6))

@@ -202,8 +202,8 @@ def _add_evaluate(sub) -> None:
     ev.add_argument(
         "--monitor", default=None, metavar="SIGNAL",
         help="also calibrate a warning monitor on SIGNAL (variance, trace, entropy, "
-        "logit_variance, logit_trace) on clean epochs of their own seeds and report its flag "
-        "rate on every level (docs/robustness.md, 'Live monitor')",
+        "logit_variance, logit_trace, sigma_hat) on clean epochs of their own seeds and report "
+        "its flag rate on every level (docs/robustness.md, 'Live monitor')",
     )  # fmt: skip
     ev.add_argument(
         "--monitor-false-alarm", type=float, default=None, metavar="RATE",

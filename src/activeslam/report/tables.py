@@ -142,6 +142,7 @@ _SIGNALS = {
     "trace": "tr Sigma",
     "logit_variance": "S[a,a] logit",
     "logit_trace": "tr S logit",
+    "sigma_hat": "sigma_hat",
 }
 """Warning signals beyond Sigma[a_hat, a_hat] with a row of their AUROC (when recorded)."""
 

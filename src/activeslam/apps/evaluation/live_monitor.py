@@ -37,8 +37,9 @@ __all__ = [
     "signal_values",
 ]
 
-MONITOR_SIGNALS = ("variance", "trace", "entropy", "logit_variance", "logit_trace")
-"""The per-frame signals an evaluation records (``ActorPolicy``'s)."""
+MONITOR_SIGNALS = ("variance", "trace", "entropy", "logit_variance", "logit_trace", "sigma_hat")
+"""The per-frame signals an evaluation records (``ActorPolicy``'s, and ``PerturbedPolicy``'s
+``sigma_hat``)."""
 _BAYES_ONLY = ("trace", "logit_variance", "logit_trace")
 """Signals of the Bayesian actor's covariance: a deterministic actor records none."""
 
