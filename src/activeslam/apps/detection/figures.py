@@ -106,8 +106,9 @@ def snr_figure(rows: list[dict], path: str | Path, shifts=("gaussian", "fgsm", "
         ax.set_xlabel("SNR [dB]")
         ax.invert_xaxis()
     np.atleast_1d(axes)[0].set_ylabel("detection rate at 5 % false alarms")
-    if np.atleast_1d(axes)[-1].lines:
-        np.atleast_1d(axes)[-1].legend(fontsize=6)
+    labelled = [a for a in np.atleast_1d(axes) if a.get_legend_handles_labels()[0]]
+    if labelled:
+        labelled[-1].legend(fontsize=6)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
