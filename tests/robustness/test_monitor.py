@@ -49,3 +49,22 @@ def test_bad_settings_are_config_errors():
     with pytest.raises(ConfigError, match="no clean entropy"):
         UncertaintyMonitor(signal="entropy").fit([math.nan])
     assert UncertaintyMonitor(threshold=0.3).flag([0.2, 0.4]).tolist() == [False, True]
+
+
+def test_low_tail_monitor_calibrates_and_detects_a_falling_signal():
+    """Blur lowers sigma_hat: a low-tail monitor alarms below the clean frames' 5 % quantile."""
+    rng = np.random.default_rng(0)
+    clean, heldout, shifted = (
+        rng.normal(size=20000),
+        rng.normal(size=20000),
+        rng.normal(-2.5, 1, 5000),
+    )
+    mon = UncertaintyMonitor(signal="sigma_hat", false_alarm=0.05, tail="low").fit(clean)
+    assert mon.threshold == pytest.approx(np.percentile(clean, 5.0))
+    out = mon.assess(heldout, shifted)
+    assert out["false_alarm_rate"] == pytest.approx(0.05, abs=0.006)
+    assert out["detection_rate"] > 0.7
+    high = UncertaintyMonitor(false_alarm=0.05).fit(clean).assess(heldout, shifted)
+    assert out["auroc"] == pytest.approx(1.0 - high["auroc"], abs=1e-12)
+    with pytest.raises(ConfigError, match="tail"):
+        UncertaintyMonitor(tail="both")

@@ -1,4 +1,4 @@
-"""The warning signal: flag frames whose uncertainty signal is unusually high.
+"""The warning signal: flag frames whose uncertainty signal is unusually high (or low).
 
 :class:`UncertaintyMonitor` calibrates a threshold on one per-frame signal of *clean*
 frames, by default the action variance ``Sigma[a_hat, a_hat]`` (``signal="variance"``),
@@ -38,6 +38,9 @@ class UncertaintyMonitor:
             named signals (:attr:`ActionChoice.signals`).
         false_alarm: the target false-alarm rate; when given it sets ``percentile`` to
             ``100 (1 - false_alarm)``.
+        tail: ``high`` (alarm when the signal exceeds the threshold, the thesis's
+            direction) or ``low`` (alarm when it falls below the clean frames' low
+            quantile: blur, for one, lowers sigma_hat).
     """
 
     percentile: float = 99.0
@@ -45,8 +48,11 @@ class UncertaintyMonitor:
     """The calibrated threshold (nan before :meth:`fit`)."""
     signal: str = "variance"
     false_alarm: float | None = None
+    tail: str = "high"
 
     def __post_init__(self) -> None:
+        if self.tail not in ("high", "low"):
+            raise ConfigError(f"monitor tail must be high or low, got {self.tail!r}")
         if self.false_alarm is not None:
             if not 0.0 < self.false_alarm < 1.0:
                 raise ConfigError(f"monitor false alarm must lie in (0, 1), got {self.false_alarm}")
@@ -72,12 +78,14 @@ class UncertaintyMonitor:
         return np.asarray(values, dtype=np.float64)
 
     def fit(self, clean_values) -> UncertaintyMonitor:
-        """Set the threshold to the ``percentile`` of the clean frames' values."""
+        """Set the threshold to the ``percentile`` of the clean frames' values (the
+        ``100 - percentile`` one for the low tail)."""
         v = self.values(clean_values).ravel()
         v = v[np.isfinite(v)]
         if v.size == 0:
             raise ConfigError(f"UncertaintyMonitor.fit: no clean {self.signal} to calibrate on")
-        self.threshold = float(np.percentile(v, self.percentile))
+        q = self.percentile if self.tail == "high" else 100.0 - self.percentile
+        self.threshold = float(np.percentile(v, q))
         return self
 
     @property
@@ -85,10 +93,11 @@ class UncertaintyMonitor:
         return math.isfinite(self.threshold)
 
     def flag(self, values) -> np.ndarray:
-        """True where the signal exceeds the threshold (online, per frame)."""
+        """True where the signal is beyond the threshold on the monitored tail (online, per frame)."""
         if not self.fitted:
             raise ConfigError("UncertaintyMonitor.flag before fit()")
-        return self.values(values) > self.threshold
+        v = self.values(values)
+        return v > self.threshold if self.tail == "high" else v < self.threshold
 
     def flag_rate(self, values) -> float:
         """The fraction of frames flagged (nan without frames): the false-alarm rate on
@@ -98,10 +107,11 @@ class UncertaintyMonitor:
 
     def assess(self, clean_heldout, perturbed) -> dict[str, float]:
         """AUROC (clean vs perturbed), detection rate and held-out false-alarm rate."""
+        sign = 1.0 if self.tail == "high" else -1.0
         clean = self.values(clean_heldout).ravel()
         pert = self.values(perturbed).ravel()
         return {
-            "auroc": auroc(clean, pert),
+            "auroc": auroc(sign * clean, sign * pert),
             "detection_rate": self.flag_rate(pert),
             "false_alarm_rate": self.flag_rate(clean),
             "threshold": self.threshold,
