@@ -1,7 +1,9 @@
-"""Shared test fixtures: shared data, one torch thread, real depth frames, tiny checkpoints."""
+"""Shared test fixtures: shared data, one torch thread, real depth frames, tiny checkpoints,
+the benchmark scripts as modules."""
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +11,24 @@ import pytest
 import torch
 
 SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+@pytest.fixture
+def benchmark_script():
+    """``load(name)``: the script ``benchmarks/<name>.py`` as a module (the test skips in an
+    installed package, which has no benchmarks/ folder)."""
+
+    def load(name: str):
+        path = BENCHMARKS / f"{name}.py"
+        if not path.exists():
+            pytest.skip("an installed package: no benchmarks/ folder")
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return module
+
+    return load
 
 
 @pytest.fixture

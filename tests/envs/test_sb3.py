@@ -7,9 +7,7 @@ through SB3's ``VecCheckNan``/``VecMonitor`` wrappers, and by training ``A2C``.
 
 from __future__ import annotations
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,7 +24,6 @@ from activeslam.envs.sb3 import SB3VecEnv, make_sb3_vec_env  # noqa: E402
 N, MAX_STEPS, STEPS = 3, 6, 16
 # robot 0 starts just below circuit2's top wall facing it: terminated on its first step
 POSES = np.array([[0.0, 0.45, math.pi / 2], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
-BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_train.py"
 
 
 def _config(obs: str) -> EnvConfig:
@@ -136,16 +133,7 @@ def test_a2c_trains_on_the_adapter():
     assert actions.shape == (4,)
 
 
-def _bench():
-    if not BENCH.exists():
-        pytest.skip("an installed package: no benchmarks/ folder")
-    spec = importlib.util.spec_from_file_location("bench_train", BENCH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_benchmark_peer_has_the_det_networks():
+def test_benchmark_peer_has_the_det_networks(benchmark_script):
     """bench_train.py's SB3 A2C: the DET actor's and the critic's layers (same parameter
     shapes), and it trains a couple of updates."""
     from dataclasses import replace
@@ -157,7 +145,7 @@ def test_benchmark_peer_has_the_det_networks():
     cfg = preset("thesis", agent="det")
     cfg = replace(cfg, steps=64, epoch_steps=16, threads=1,
                   a2c=replace(cfg.a2c, n_envs=2, n_steps=16))  # fmt: skip
-    model = _bench().make_sb3_a2c(cfg)
+    model = benchmark_script("bench_train").make_sb3_a2c(cfg)
     shapes = sorted(tuple(p.shape) for p in model.policy.parameters())
     ours = [*Actor("det", cfg.network).parameters(), *ThesisCritic().parameters()]
     assert shapes == sorted(tuple(p.shape) for p in ours)

@@ -3,34 +3,22 @@ the headline before the JSON line."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import sys
-from pathlib import Path
 
 import pytest
 import torch
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_vdp.py"
 ROW = {"ms_b1", "ms_b16", "ratio_to_det_b16", "var_rel_err_median", "spearman"}
-
-
-def _load_script():
-    if not SCRIPT.exists():
-        pytest.skip("an installed package: no benchmarks/ folder")
-    spec = importlib.util.spec_from_file_location("bench_vdp", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _finite(v) -> bool:
     return isinstance(v, float | int) and math.isfinite(v)
 
 
-def test_sampling_part_at_tiny_sizes():
-    script = _load_script()
+def test_sampling_part_at_tiny_sizes(benchmark_script):
+    script = benchmark_script("bench_vdp")
     res = script.sampling_benchmark(frames=6, reference=20, ts=(3,), grid=(2, 3, 5), rounds=3)
     assert (res["frames"], res["reference_samples"]) == (6, 20)
     for name in ("det", "vdp", "mc3", "mcdropout3"):
@@ -50,8 +38,8 @@ def test_sampling_part_at_tiny_sizes():
     json.dumps(res, allow_nan=False)
 
 
-def test_matching_t_interpolates_and_flags_the_ends():
-    script = _load_script()
+def test_matching_t_interpolates_and_flags_the_ends(benchmark_script):
+    script = benchmark_script("bench_vdp")
     by_t = {str(t): {"var_rel_err_median": 1.0 / math.sqrt(t)} for t in (10, 30, 100)}
     z, how = script._matching_t(by_t, 1.0 / math.sqrt(20))
     assert z == pytest.approx(20, rel=1e-6) and "interpolation" in how
@@ -61,8 +49,8 @@ def test_matching_t_interpolates_and_flags_the_ends():
     assert z == 10 and "above even T = 10" in how
 
 
-def test_cli_prints_the_headline_then_the_json_line(monkeypatch, capsys):
-    script = _load_script()
+def test_cli_prints_the_headline_then_the_json_line(benchmark_script, monkeypatch, capsys):
+    script = benchmark_script("bench_vdp")
     argv = ["bench_vdp.py", "--sampling", "--threads", "1", "--frames", "3",
             "--reference-samples", "30", "--rounds", "1", "--allocator", "default"]  # fmt: skip
     monkeypatch.setattr(sys, "argv", argv)

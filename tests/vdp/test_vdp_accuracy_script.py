@@ -3,24 +3,12 @@ JSON line of finite figures."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
-from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "vdp_accuracy.py"
 CHECKPOINT = "src/activeslam/models/bayes"
-
-
-def _load_script():
-    if not SCRIPT.exists():
-        pytest.skip("an installed package: no benchmarks/ folder")
-    spec = importlib.util.spec_from_file_location("vdp_accuracy", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _assert_finite(tree, where=""):
@@ -31,8 +19,8 @@ def _assert_finite(tree, where=""):
         assert isinstance(tree, float | int) and math.isfinite(tree), (where, tree)
 
 
-def test_quick_run_prints_tables_and_finite_json(capsys):
-    script = _load_script()
+def test_quick_run_prints_tables_and_finite_json(benchmark_script, capsys):
+    script = benchmark_script("vdp_accuracy")
     res = script.main(["--quick", "--checkpoints", CHECKPOINT, "--seed", "0", "--layers"])
     out = capsys.readouterr().out.strip().splitlines()
     line = json.loads(out[-1])
@@ -69,8 +57,8 @@ def test_quick_run_prints_tables_and_finite_json(capsys):
     assert 0.8 < layers[0]["median_ratio"] < 1.25
 
 
-def test_arguments_are_checked():
-    script = _load_script()
+def test_arguments_are_checked(benchmark_script):
+    script = benchmark_script("vdp_accuracy")
     with pytest.raises(SystemExit):
         script.main(["--quick", "--checkpoints", CHECKPOINT, "--samples", "2"])
     with pytest.raises(SystemExit):

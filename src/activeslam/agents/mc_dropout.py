@@ -75,6 +75,10 @@ class MCDropoutPolicy:
         if not _dropouts(actor):
             raise ConfigError("MC dropout needs an actor with dropout layers of p > 0")
         self.actor = actor
+        # the first top-level dropout: the layers before it run once per frame
+        self._first_dropout = next(
+            (i for i, m in enumerate(actor.net) if isinstance(m, VDPDropout) and m.p > 0.0), 0
+        )
         self.samples = int(samples)
         self.mode = mode
         self.name = "mc-dropout"
@@ -95,8 +99,7 @@ class MCDropoutPolicy:
         the repeated batch through the whole network, at less cost)."""
         x = as_observation_tensor(obs).to(next(self.actor.parameters()).device)
         batch = x.shape[0]
-        net = self.actor.net
-        first = next((i for i, m in enumerate(net) if isinstance(m, VDPDropout) and m.p > 0.0), 0)
+        net, first = self.actor.net, self._first_dropout
         with torch.no_grad(), mean_only(True), dropout_sampling(self.actor, self.generator):
             h = net[:first](x).mean if first else x
             h = h.repeat(self.samples, *([1] * (h.dim() - 1)))

@@ -36,7 +36,7 @@ def run_detection(spec, out, *, threads: int = 1, progress: bool = True,
 
     from activeslam.apps.detection.figures import roc_figure, snr_figure
     from activeslam.apps.detection.run import run_drivers
-    from activeslam.apps.detection.tables import detection_rows, write_detection
+    from activeslam.apps.detection.tables import detection_rows, load_scores, write_detection
     from activeslam.config import to_dict
     from activeslam.rundir import RunLock
 
@@ -45,9 +45,10 @@ def run_detection(spec, out, *, threads: int = 1, progress: bool = True,
         root = Path(locked).resolve()
         (root / "spec.yaml").write_text(yaml.safe_dump(to_dict(parsed), sort_keys=False))
         ds = run_drivers(root, parsed, threads=threads, progress=progress, only=drivers)
-        rows = detection_rows(root, boot=parsed.bootstrap)
+        found = load_scores(root)  # read once: the tables and the ROC figure use it
+        rows = detection_rows(found, boot=parsed.bootstrap)
         files = write_detection(root, rows)
         (root / "figures").mkdir(exist_ok=True)
-        files["roc"] = roc_figure(root, root / "figures" / "detection_roc.png")
+        files["roc"] = roc_figure(found, root / "figures" / "detection_roc.png")
         files["snr"] = snr_figure(rows, root / "figures" / "detection_snr.png")
     return DetectionOutcome(root, len(ds), len(rows), files)

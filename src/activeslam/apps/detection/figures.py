@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from activeslam.apps.detection.tables import load_scores, world_label
+from activeslam.apps.detection.tables import world_label
 
 __all__ = ["SHOWN", "roc_figure", "snr_figure"]
 
@@ -47,14 +47,13 @@ def _pooled(found, method: str, signal: str, shift: str):
     return {lv: (np.concatenate(n), np.concatenate(p)) for lv, (n, p) in out.items()}
 
 
-def roc_figure(out: str | Path, path: str | Path) -> Path:
+def roc_figure(found: dict, path: str | Path) -> Path:
     """ROC curves (alarm on high) per level: one panel per (shift, method-signal)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    found = load_scores(out)
     fig, axes = plt.subplots(len(ROC_SHIFTS), len(SHOWN), figsize=(2.6 * len(SHOWN), 2.6 * len(ROC_SHIFTS)),
                              sharex=True, sharey=True, squeeze=False)  # fmt: skip
     for i, shift in enumerate(ROC_SHIFTS):

@@ -172,8 +172,9 @@ def run_driver(out: Path, spec: DetectionSpec, driver: Driver, models: _Models, 
     methods = _methods(spec, driver)
     clean = _frames(out, spec, driver, models, spec.world, spec.epochs, 0)
     base = clean.half(1)
-    _score_case(out, spec, driver, models, methods, None, clean.half(0),
-                np.full(len(clean.half(0).epoch), np.inf))  # fmt: skip
+    negatives = clean.half(0)
+    _score_case(out, spec, driver, models, methods, None, negatives,
+                np.full(len(negatives.epoch), np.inf))  # fmt: skip
     for case in spec.cases(driver.family):
         bar.set_postfix_str(f"{driver.name} {case.key}")
         if not _case_done(out, driver, methods, case.key):

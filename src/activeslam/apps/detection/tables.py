@@ -99,10 +99,11 @@ def _group(found: dict, boot: int) -> dict[tuple, list]:
     return groups
 
 
-def detection_rows(out: str | Path, boot: int = 500) -> list[dict]:
-    """Every row of ``detection.csv`` (see module docstring)."""
+def detection_rows(found: dict, boot: int = 500) -> list[dict]:
+    """Every row of ``detection.csv`` (see module docstring) from :func:`load_scores`'s
+    ``found``."""
     rows = []
-    for key, parts in sorted(_group(load_scores(out), boot).items()):
+    for key, parts in sorted(_group(found, boot).items()):
         method, signal, family, shift, level, direction = key
         snr = np.concatenate([p[1] for p in parts])
         snr = snr[np.isfinite(snr)]
