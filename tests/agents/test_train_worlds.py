@@ -90,29 +90,12 @@ def test_worlds_run_is_deterministic(full_run, tmp_path):
         ).read_bytes()
 
 
-class _Killed(Exception):
-    pass
-
-
-def test_worlds_run_resumes_exactly(full_run, tmp_path):
+def test_worlds_run_resumes_exactly(full_run, tmp_path, dying_env):
     out, _, _ = full_run
-    calls = {"n": 0}
+    killing = dying_env(3 * 8 + 5)  # in the fourth epoch, after its checkpoint
 
-    def dying_env(n, **kw):
-        env = ActiveSLAMVectorEnv(n, **kw)
-        step = env.step
-
-        def step_and_maybe_die(actions):
-            calls["n"] += 1
-            if calls["n"] == 3 * 8 + 5:  # in the fourth epoch, after its checkpoint
-                raise _Killed
-            return step(actions)
-
-        env.step = step_and_maybe_die
-        return env
-
-    with pytest.raises(_Killed):
-        train(_cfg(), tmp_path / "killed", env_factory=dying_env)
+    with pytest.raises(dying_env.Killed):
+        train(_cfg(), tmp_path / "killed", env_factory=killing)
     assert len(_epoch_worlds(tmp_path / "killed")) == 3
     train(_cfg(), tmp_path / "killed", resume=True)
     assert _rows(tmp_path / "killed") == _rows(out)

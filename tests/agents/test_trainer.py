@@ -10,7 +10,6 @@ import torch
 from activeslam.agents import TrainConfig, load_actor, preset, train
 from activeslam.agents.config import A2CConfig
 from activeslam.cli import main
-from activeslam.envs import ActiveSLAMVectorEnv
 from activeslam.errors import CheckpointError
 
 
@@ -65,33 +64,16 @@ def test_split_objective_trains_and_keeps_variances_finite(tmp_path):
     assert out["final_epoch"]["epoch/action_variance"] >= 0
 
 
-class _Killed(Exception):
-    pass
-
-
 @pytest.mark.parametrize("channels_last", [False, True])
-def test_kill_and_resume_matches_uninterrupted(tmp_path, channels_last):
+def test_kill_and_resume_matches_uninterrupted(tmp_path, channels_last, dying_env):
     def _cfg_cl():
         return _cfg(a2c={"channels_last": channels_last})
 
     full = train(_cfg_cl(), tmp_path / "full")
-    calls = {"n": 0}
+    killing = dying_env(24 + 10)  # in the second epoch, after the first checkpoint
 
-    def dying_env(n, **kw):
-        env = ActiveSLAMVectorEnv(n, **kw)
-        step = env.step
-
-        def step_and_maybe_die(actions):
-            calls["n"] += 1
-            if calls["n"] == 24 + 10:  # in the second epoch, after the first checkpoint
-                raise _Killed
-            return step(actions)
-
-        env.step = step_and_maybe_die
-        return env
-
-    with pytest.raises(_Killed):
-        train(_cfg_cl(), tmp_path / "killed", env_factory=dying_env)
+    with pytest.raises(dying_env.Killed):
+        train(_cfg_cl(), tmp_path / "killed", env_factory=killing)
     resumed = train(_cfg_cl(), tmp_path / "killed", resume=True)
     assert resumed["steps"] == full["steps"]
     assert _rows(tmp_path / "killed") == _rows(tmp_path / "full")  # no lost or duplicated rows
