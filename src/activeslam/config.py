@@ -23,6 +23,8 @@ from activeslam.errors import ConfigError
 T = TypeVar("T")
 
 __all__ = [
+    "builtin_spec_names",
+    "spec_file",
     "from_dict",
     "to_dict",
     "read_yaml",
@@ -208,3 +210,19 @@ def save_yaml(config: Any, path: str | Path) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(yaml.safe_dump(to_dict(config), sort_keys=False))
     tmp.replace(path)
+
+
+def builtin_spec_names(specs_dir: str | Path) -> list[str]:
+    """The names of the built-in specs (the YAML files) in ``specs_dir``."""
+    return sorted(p.stem for p in Path(specs_dir).glob("*.yaml"))
+
+
+def spec_file(spec: str | Path, specs_dir: str | Path) -> Path:
+    """A spec argument as a file: a YAML path, or the name of a built-in spec of
+    ``specs_dir``; otherwise one line naming the built-in specs."""
+    path, names = Path(spec), builtin_spec_names(specs_dir)
+    if not path.is_file() and str(spec) in names:
+        path = Path(specs_dir) / f"{spec}.yaml"
+    if not path.is_file():
+        raise ConfigError(f"{spec}: no such spec file (built-in specs: {names})")
+    return path

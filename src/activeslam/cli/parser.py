@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from activeslam.cli import commands
+from activeslam.config import builtin_spec_names
 from activeslam.policy.base import OVERRIDE_THRESHOLD
 
 NOISE_CHOICES = ["none", "gaussian", "salt_pepper", "blur", "fgsm", "pgd", "smooth_pgd", "stealth"]
@@ -229,7 +230,7 @@ def _add_report_and_demo(sub) -> None:
 
 def _add_ray_job(parser, kind: str, specs_dir: str) -> None:
     """SPEC, --out, --cpus, --address and --quiet: the flags of a job on the Ray layer."""
-    specs = sorted(p.stem for p in (Path(__file__).parents[1] / specs_dir).glob("*.yaml"))
+    specs = builtin_spec_names(Path(__file__).parents[1] / specs_dir)
     parser.add_argument("spec", metavar="SPEC",
                         help=f"a {kind} spec YAML file, or a built-in one: {', '.join(specs)}")  # fmt: skip
     parser.add_argument("--out", required=True, help=f"{kind} directory (results land here)")
@@ -346,8 +347,7 @@ def _add_benchmark(sub) -> None:
 
 
 def _add_detect(sub) -> None:
-    specs_dir = Path(__file__).parents[1] / "apps/detection/specs"
-    specs = sorted(p.stem for p in specs_dir.glob("*.yaml"))
+    specs = builtin_spec_names(Path(__file__).parents[1] / "apps/detection/specs")
     dt = sub.add_parser(
         "detect", help="does an uncertainty signal warn of noise, attacks and novel places?",
         description="Run (or resume) a detection spec: each network drives protocol-v2 "

@@ -15,7 +15,7 @@ from pathlib import Path
 from activeslam.apps.detection.methods import METHODS
 from activeslam.apps.detection.shifts import FAMILIES, Shift
 from activeslam.apps.sweep.spec import resolve_checkpoint
-from activeslam.config import from_dict, read_yaml
+from activeslam.config import builtin_spec_names, from_dict, read_yaml, spec_file
 from activeslam.errors import ConfigError
 
 __all__ = ["DetectionSpec", "NovelSpec", "load_detection_spec", "builtin_detection_specs"]
@@ -88,16 +88,12 @@ class DetectionSpec:
 
 
 def builtin_detection_specs() -> list[str]:
-    return sorted(p.stem for p in SPECS.glob("*.yaml"))
+    return builtin_spec_names(SPECS)
 
 
 def load_detection_spec(spec: str | Path) -> DetectionSpec:
     """A spec from a YAML file or a built-in name, with its checkpoint paths made absolute."""
-    path = Path(spec)
-    if not path.is_file() and str(spec) in builtin_detection_specs():
-        path = SPECS / f"{spec}.yaml"
-    if not path.is_file():
-        raise ConfigError(f"{spec}: no such spec file (built-in: {builtin_detection_specs()})")
+    path = spec_file(spec, SPECS)
     try:
         parsed = from_dict(DetectionSpec, read_yaml(path), where=str(path))
     except ConfigError as exc:

@@ -18,7 +18,7 @@ from typing import Any
 from activeslam.agents.config import AGENTS
 from activeslam.apps.evaluation.config import EVAL_MODES
 from activeslam.apps.evaluation.protocol import PROTOCOLS
-from activeslam.config import from_dict, read_yaml
+from activeslam.config import builtin_spec_names, from_dict, read_yaml, spec_file
 from activeslam.errors import ConfigError
 from activeslam.policy import BASELINES
 from activeslam.robustness.perturbations import DEFAULT_LEVELS, NOISES
@@ -160,7 +160,7 @@ def _seed_list(seeds) -> tuple[int, ...]:
 
 def builtin_specs() -> list[str]:
     """Names of the specs shipped with the package."""
-    return sorted(p.stem for p in SPECS.glob("*.yaml"))
+    return builtin_spec_names(SPECS)
 
 
 def resolve_checkpoint(path: str, base: Path, where: str) -> str:
@@ -176,11 +176,7 @@ def resolve_checkpoint(path: str, base: Path, where: str) -> str:
 
 def load_spec(spec: str | Path) -> SweepSpec:
     """A spec from a YAML file or a built-in name, with its paths made absolute."""
-    path = Path(spec)
-    if not path.is_file() and str(spec) in builtin_specs():
-        path = SPECS / f"{spec}.yaml"
-    if not path.is_file():
-        raise ConfigError(f"{spec}: no such spec file (built-in specs: {builtin_specs()})")
+    path = spec_file(spec, SPECS)
     parsed = from_dict(SweepSpec, read_yaml(path), where=str(path))
     base = path.resolve().parent
     networks = {name: resolve_checkpoint(p, base, f"{path}: networks.{name}")

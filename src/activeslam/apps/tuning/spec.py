@@ -16,7 +16,7 @@ from typing import Any
 
 from activeslam.agents.config import OBJECTIVES, TrainConfig
 from activeslam.apps.sweep.spec import MODELS, TrainSpec
-from activeslam.config import from_dict, read_yaml, to_dict
+from activeslam.config import builtin_spec_names, from_dict, read_yaml, spec_file, to_dict
 from activeslam.errors import ConfigError
 
 __all__ = ["DISTRIBUTIONS", "SearchEval", "TuneSpec", "builtin_tune_specs", "load_tune_spec"]
@@ -105,16 +105,12 @@ def _check_distribution(path: str, dist: Any) -> None:
 
 
 def builtin_tune_specs() -> list[str]:
-    return sorted(p.stem for p in SPECS.glob("*.yaml"))
+    return builtin_spec_names(SPECS)
 
 
 def load_tune_spec(spec: str | Path) -> TuneSpec:
     """A search spec from a YAML file or a built-in name (``train.config`` made absolute)."""
-    path = Path(spec)
-    if not path.is_file() and str(spec) in builtin_tune_specs():
-        path = SPECS / f"{spec}.yaml"
-    if not path.is_file():
-        raise ConfigError(f"{spec}: no such spec file (built-in specs: {builtin_tune_specs()})")
+    path = spec_file(spec, SPECS)
     parsed = from_dict(TuneSpec, read_yaml(path), where=str(path))
     config = parsed.train.config
     if config == "shipped":
