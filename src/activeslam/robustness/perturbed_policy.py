@@ -8,7 +8,6 @@ from dataclasses import replace
 import numpy as np
 
 from activeslam.agents import ActorPolicy, as_observation_tensor
-from activeslam.agents.noise_estimate import immerkaer_sigma
 from activeslam.envs.wrappers import snr_db
 from activeslam.policy import ActionChoice, PolicyContext
 from activeslam.robustness.perturbations import Perturbation
@@ -23,9 +22,8 @@ class PerturbedPolicy:
     Attacks take their gradient from ``attack_model`` (default: the policy's own actor;
     another agent's actor makes a transfer attack). Robot i's random noise comes from
     ``default_rng([seeds[i], NOISE_SALT])``, so it depends on its own seed only. Each
-    choice gains the signals ``snr_db`` (docs/design.md, "SNR") and ``sigma_hat``
-    (Immerkaer's noise estimate of the frame seen, the non-learned warning signal);
-    :attr:`last_frames` holds the latest (clean, seen) batch.
+    choice gains the signal ``snr_db`` (docs/design.md, "SNR"); :attr:`last_frames`
+    holds the latest (clean, seen) batch.
     """
 
     def __init__(self, policy: ActorPolicy, perturbation: Perturbation, attack_model=None):
@@ -48,5 +46,4 @@ class PerturbedPolicy:
         snr = np.asarray(
             snr_db(x.numpy(), noise.detach().numpy(), axis=(1, 2, 3)), dtype=np.float64
         )
-        sigma_hat = np.asarray(immerkaer_sigma(x_seen.detach().numpy()), dtype=np.float64)
-        return replace(choice, signals={**choice.signals, "snr_db": snr, "sigma_hat": sigma_hat})
+        return replace(choice, signals={**choice.signals, "snr_db": snr})

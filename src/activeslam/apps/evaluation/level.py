@@ -77,6 +77,7 @@ def checkpoint_world(checkpoint) -> str:
 def level_policy(checkpoint, cfg: EvalConfig, noise: str, level: float, threshold):
     """(kind, mode, tau, policy) of a level: a baseline, or the actor behind the perturbation."""
     from activeslam.agents import ActorPolicy, load_actor
+    from activeslam.agents.policy import SIGNALS
     from activeslam.robustness import PerturbedPolicy, make_perturbation
 
     if isinstance(checkpoint, str) and checkpoint in BASELINES:
@@ -91,8 +92,9 @@ def level_policy(checkpoint, cfg: EvalConfig, noise: str, level: float, threshol
     if noise == "stealth":
         options["penalty"] = cfg.stealth_penalty
     pert = make_perturbation(noise, level, clip_min=cfg.clip_min, **options)
+    # every signal, sigma_hat (the non-learned bar) included, of the frame the actor sees
     policy = ActorPolicy(actor, cfg.mode, threshold=OVERRIDE_THRESHOLD if tau is None else tau,
-                         risk=cfg.risk)  # fmt: skip
+                         risk=cfg.risk, signals=SIGNALS)  # fmt: skip
     return actor.kind, cfg.mode, tau, PerturbedPolicy(policy, pert)
 
 

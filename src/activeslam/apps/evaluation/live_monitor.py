@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import torch
 
+from activeslam.agents.policy import SIGNALS
 from activeslam.apps.evaluation.config import EvalConfig
 from activeslam.apps.evaluation.level import LevelRun
 from activeslam.errors import ConfigError
@@ -37,9 +38,9 @@ __all__ = [
     "signal_values",
 ]
 
-MONITOR_SIGNALS = ("variance", "trace", "entropy", "logit_variance", "logit_trace", "sigma_hat")
-"""The per-frame signals an evaluation records (``ActorPolicy``'s, and ``PerturbedPolicy``'s
-``sigma_hat``)."""
+MONITOR_SIGNALS = SIGNALS
+"""The per-frame signals an evaluation records (every :data:`ActorPolicy
+<activeslam.agents.policy.SIGNALS>` signal)."""
 _BAYES_ONLY = ("trace", "logit_variance", "logit_trace")
 """Signals of the Bayesian actor's covariance: a deterministic actor records none."""
 
