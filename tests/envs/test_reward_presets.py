@@ -155,7 +155,7 @@ def test_exploration_terms_equal_an_independent_computation(on_collision):
 
 def test_exploration_terms_pure_function():
     """Clipping, the D-opt floor, NaN, collision and the loop bonus, on synthetic inputs."""
-    cfg = RewardConfig(preset="exploration")
+    cfg = RewardConfig(preset="exploration", crash_penalty=-1.0, loop_bonus=0.5)
     f = cfg.d_opt_floor
     inputs = RewardInputs(
         collided=np.array([False, False, False, True, False, False]),
@@ -225,8 +225,8 @@ def test_reward_accepts_a_preset_name_or_a_mapping():
     assert EnvConfig(reward="exploration").reward == RewardConfig(preset="exploration")
     cfg = make_env_config(None, {"reward": "exploration"})
     assert cfg.reward == RewardConfig(preset="exploration")
-    cfg = make_env_config(None, {"reward": {"preset": "exploration", "loop_bonus": 0.0}})
-    assert cfg.reward.preset == "exploration" and cfg.reward.loop_bonus == 0.0
+    cfg = make_env_config(None, {"reward": {"preset": "exploration", "loop_bonus": 0.25}})
+    assert cfg.reward.preset == "exploration" and cfg.reward.loop_bonus == 0.25
     venv = gym.make_vec("activeslam:ActiveSLAM-v0", num_envs=2, reward="exploration")
     assert venv.config.reward.preset == "exploration"
     _, info = venv.reset(seed=0)
@@ -249,3 +249,13 @@ def test_preset_name_is_in_the_evaluation_metrics(tmp_path):
     stored = json.loads((tmp_path / "ev" / "metrics.json").read_text())["config"]["env"]
     assert stored["reward"] == "exploration"
     assert make_env_config(None, stored).reward.preset == "exploration"
+
+
+def test_exploration_defaults_penalise_crashes_and_pay_no_loop_bonus():
+    """The defaults: a crash costs 5 (m^2 of new map), a loop closure pays nothing."""
+    inputs = RewardInputs(collided=np.array([True, False]), turning=np.zeros(2, dtype=bool),
+                          uncertainty=np.full(2, 1e-3), uncertainty_prev=np.full(2, 1e-3),
+                          new_area=np.zeros(2), loop_closure=np.array([False, True]))  # fmt: skip
+    t = exploration_terms(inputs, RewardConfig(preset="exploration"))
+    np.testing.assert_array_equal(t["collision"], [-5.0, 0.0])
+    np.testing.assert_array_equal(t["loop_closure"], [0.0, 0.0])

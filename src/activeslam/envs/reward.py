@@ -88,12 +88,14 @@ class RewardConfig:
     """exploration: U is floored here before the log (in U's units; the default suits
     the pose-covariance D-opt, i.e. about 1 cm / 0.01 rad): changes below it, such as the
     growth from the 1e-6 start prior in an episode's first steps, count as none."""
-    crash_penalty: float = -1.0
+    crash_penalty: float = -5.0
     """exploration: the ``collision`` term of a step that ends in a collision (every other
-    term is 0 then)."""
-    loop_bonus: float = 0.5
-    """exploration: the ``loop_closure`` term of a step in which SLAM closed a loop (0
-    disables it)."""
+    term is 0 then): a crash costs as much as 5 m^2 of new map."""
+    loop_bonus: float = 0.0
+    """exploration: the ``loop_closure`` term of a step in which SLAM closed a loop (0, the
+    default, disables it: unlike the other terms it is not bounded over an episode, and a
+    policy trained with 0.5 learned to circle in a corner, closing 27-38 loops per 1500
+    steps)."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.preset, str) or self.preset not in REWARD_PRESETS:
@@ -200,10 +202,13 @@ def exploration_terms(inputs: RewardInputs, cfg: RewardConfig) -> dict[str, np.n
       Unlike D-opt itself the change of its log does not depend on the units (m vs rad).
       Positive at keyframes (ICP and loop closures shrink the covariance), slightly
       negative between them (odometry grows it). 0 where U or U_prev is NaN.
-    - ``collision`` = ``crash_penalty`` (-1) on a collision, else 0.
-    - ``loop_closure`` = ``loop_bonus`` (0.5) when SLAM closed a loop, else 0 (a loop
-      closure shrinks the pose D-opt no more than an ordinary ICP keyframe does:
-      measured -0.3..-0.4 in log on circuit2, so the bonus marks it).
+    - ``collision`` = ``crash_penalty`` (-5) on a collision, else 0.
+    - ``loop_closure`` = ``loop_bonus`` when SLAM closed a loop, else 0 (off by default).
+      A loop closure shrinks the pose D-opt no more than an ordinary ICP keyframe does
+      (measured -0.3..-0.4 in log on circuit2), so a bonus would mark it; but ``cells``
+      and ``uncertainty`` telescope (their sum over an episode is bounded by the map's
+      area and by log U's range), while a per-closure bonus does not: circling where the
+      map is known pays it again and again (``RewardConfig.loop_bonus``).
 
     Scales: ``new_area_scale`` = 1 m^2 (400 cells at 0.05 m, about the 95th percentile
     of a keyframe's gain), ``d_opt_scale`` = 1, so that each term spans about [0, 1] or
@@ -215,9 +220,10 @@ def exploration_terms(inputs: RewardInputs, cfg: RewardConfig) -> dict[str, np.n
       9.4 % | 5.3 % of steps, clipped at 1 on 0.5 % | 0.1 %;
     - ``uncertainty``: -0.21 / -0.11 / -0.03 / 0.34 / 0.69 | -0.46 / -0.27 / -0.05 /
       0.37 / 1.00; min -0.50 | -0.78, clipped at 1 on 0.03 % | 4.0 %;
-    - ``collision``: -1 on 0.02 % | 0.57 % of steps;
-    - ``loop_closure``: 0.5 on 0.05 % | 0 % of steps;
-    - the reward: -0.21 / -0.11 / -0.03 / 0.59 / 1.22 | -0.58 / -0.28 / -0.05 / 0.59 /
+    - ``collision``: on 0.02 % | 0.57 % of steps;
+    - ``loop_closure``: SLAM closes a loop on 0.05 % | 0 % of steps;
+    - the reward (with the earlier crash penalty -1 and loop bonus 0.5; neither moves
+      these percentiles, as both act on under 1 % of steps): -0.21 / -0.11 / -0.03 / 0.59 / 1.22 | -0.58 / -0.28 / -0.05 / 0.59 /
       1.47.
     """
     collided = np.asarray(inputs.collided, dtype=bool)
