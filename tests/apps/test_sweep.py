@@ -9,10 +9,10 @@ from scipy import stats
 
 from activeslam.apps.sweep import builtin_specs, load_spec, plan_networks, plan_runs, plan_sweep
 from activeslam.apps.sweep.run import interleaved
-from activeslam.apps.sweep.tables import difference_rows, summary_rows
+from activeslam.apps.sweep.tables import difference_rows, mode_rows, summary_rows
 from activeslam.errors import ConfigError
 from activeslam.report.across_networks import headline_markdown
-from activeslam.robustness.networks import method_difference
+from activeslam.robustness.networks import method_difference, paired_difference
 
 
 def _spec(tmp_path: Path, text: str) -> Path:
@@ -22,7 +22,7 @@ def _spec(tmp_path: Path, text: str) -> Path:
 
 
 def test_builtin_specs_load_and_plan(tmp_path):
-    assert {"study", "thesis", "tiny"} <= set(builtin_specs())
+    assert {"modes", "study", "thesis", "tiny"} <= set(builtin_specs())
     for name in builtin_specs():
         spec = load_spec(name)
         for net in plan_networks(spec, tmp_path):
@@ -172,6 +172,23 @@ def test_differences_test_method_a_minus_b_over_networks():
     assert level["p_permutation"] == pytest.approx(ref.p_permutation)
     assert level["return_diff"] > 0  # Bayes loses 100 less at the level, by construction
     assert math.isnan(clean["retention_diff"])  # both retentions are 1 by definition
+
+
+def test_mode_rows_pair_each_mode_with_greedy_acting_on_the_same_networks():
+    rows, returns = _rows(np.random.default_rng(3), {"bayes": 0.0}, 5, 8)
+    risky = [{**r, "mode": "risk-averse", "return_mean": r["return_mean"] + 10.0 * r["seed"],
+              "collisions_mean": 0.5} for r in rows]  # fmt: skip
+    out = mode_rows(rows + risky)
+    assert [(r["mode"], r["noise"]) for r in out] == [("risk-averse", "none"),
+                                                       ("risk-averse", "gaussian")]  # fmt: skip
+    for r in out:
+        ref = paired_difference([10.0 * k for k in range(5)], [0.0] * 5)
+        assert r["method"] == "bayes" and r["return_networks"] == 5
+        assert r["return_diff"] == pytest.approx(20.0)
+        assert (r["return_ci_lo"], r["return_ci_hi"]) == pytest.approx(ref.ci95)
+        assert r["collisions_diff"] == -0.5 and r["collisions_greedy"] == 1.0
+        assert r["coverage_diff"] == 0.0
+    assert mode_rows(rows) == []  # greedy alone: nothing to compare
 
 
 def test_headline_table_labels_its_intervals_and_gives_each_level():

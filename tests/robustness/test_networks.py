@@ -7,7 +7,12 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from activeslam.robustness.networks import across_networks, method_difference, retention
+from activeslam.robustness.networks import (
+    across_networks,
+    method_difference,
+    paired_difference,
+    retention,
+)
 
 
 def test_across_networks_is_the_t_interval_of_the_network_means():
@@ -56,3 +61,32 @@ def test_permutation_p_value_is_the_exact_enumeration():
 def test_too_few_networks_give_nan_intervals():
     d = method_difference([1.0], [2.0, 3.0])
     assert d.difference == -1.5 and math.isnan(d.ci95[0]) and math.isnan(d.p_permutation)
+
+
+def test_paired_interval_is_the_t_interval_of_the_differences():
+    a, b = [10.0, 12.0, 11.5, 13.0, 9.5], [8.0, 11.0, 9.5, 12.5, 8.5]
+    d = paired_difference(a, b)
+    x = np.subtract(a, b)
+    half = stats.t.ppf(0.975, 4) * x.std(ddof=1) / math.sqrt(5)
+    assert d.n_networks == 5 and d.difference == pytest.approx(x.mean())
+    assert d.ci95 == pytest.approx((x.mean() - half, x.mean() + half))
+    assert x.min() <= d.ci95_boot[0] < x.mean() < d.ci95_boot[1] <= x.max()
+
+
+def test_paired_sign_flip_p_value_is_the_exact_enumeration():
+    a, b = [3.1, 2.9, 3.5, 3.3, 2.0], [2.0, 2.6, 3.0, 3.4, 1.1]
+    x = np.subtract(a, b)
+    flips = [abs(np.mean(x * np.array(s))) >= abs(x.mean()) - 1e-12
+             for s in itertools.product((1, -1), repeat=5)]  # fmt: skip
+    d = paired_difference(a, b)
+    assert d.p_permutation == pytest.approx(np.mean(flips))
+    assert d.p_wilcoxon == pytest.approx(stats.wilcoxon(a, b).pvalue)
+
+
+def test_paired_difference_edge_cases():
+    same = paired_difference([1.0, 2.0, 3.0], [1.0, 2.0, 3.0])
+    assert same.difference == 0.0 and same.p_permutation == 1.0 and same.ci95 == (0.0, 0.0)
+    nan = paired_difference([1.0, math.nan, 4.0], [0.0, 2.0, 1.0])
+    assert nan.n_networks == 2 and nan.difference == pytest.approx(2.0)
+    one = paired_difference([1.0], [2.0])
+    assert one.difference == -1.0 and math.isnan(one.ci95[0]) and math.isnan(one.p_wilcoxon)

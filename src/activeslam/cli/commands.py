@@ -214,7 +214,7 @@ def sweep(args: argparse.Namespace) -> int:
     if outcome is None:
         return 1
     print(f"{outcome.networks} networks ({outcome.trials_run} run now); tables in "
-          f"{outcome.out}: networks.csv, summary.csv, differences.csv, summary.md")  # fmt: skip
+          f"{outcome.out}: networks.csv, summary.csv, differences.csv, modes.csv, summary.md")  # fmt: skip
     return 0
 
 

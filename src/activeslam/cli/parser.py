@@ -247,7 +247,7 @@ def _add_sweep(sub) -> None:
         description="Run (or resume) a sweep spec: train every missing network (one Ray Tune "
         "trial per network, 1 CPU each), evaluate each through the spec's protocols, worlds "
         "and levels, and write the tables across networks (networks.csv, summary.csv, "
-        "differences.csv, summary.md) into --out. Killed and rerun, it skips what finished.",
+        "differences.csv, modes.csv, summary.md) into --out. Killed and rerun, it skips what finished.",
     )  # fmt: skip
     _add_ray_job(sw, "sweep", "apps/sweep/specs")
     sw.set_defaults(func=commands.sweep)

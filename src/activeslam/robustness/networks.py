@@ -11,7 +11,11 @@ epoch return (or retention) at a level. Intervals here are across networks:
 - :func:`method_difference`: the difference of two methods' means with a Welch t interval
   (:func:`scipy.stats.ttest_ind`, unequal variances), a bootstrap interval, an exact
   permutation test (:func:`scipy.stats.permutation_test`, all relabellings for small
-  samples) and the Mann-Whitney U test (:func:`scipy.stats.mannwhitneyu`).
+  samples) and the Mann-Whitney U test (:func:`scipy.stats.mannwhitneyu`);
+- :func:`paired_difference`: two settings of the *same* networks (an acting mode against
+  greedy acting): the mean per-network difference with a paired t interval
+  (:func:`scipy.stats.ttest_rel`), a bootstrap interval, an exact sign-flip permutation
+  test and the Wilcoxon signed-rank test (:func:`scipy.stats.wilcoxon`).
 """
 
 from __future__ import annotations
@@ -28,8 +32,10 @@ from activeslam.robustness.statistics import mean_ci
 __all__ = [
     "AcrossNetworks",
     "MethodDifference",
+    "PairedDifference",
     "across_networks",
     "method_difference",
+    "paired_difference",
     "retention",
 ]
 
@@ -58,6 +64,21 @@ class MethodDifference:
     """Two-sided permutation test of the difference of means."""
     p_mannwhitney: float
     """Two-sided Mann-Whitney U test."""
+
+
+@dataclass(frozen=True)
+class PairedDifference:
+    n_networks: int
+    difference: float
+    """Mean over networks of a - b (each network under both settings)."""
+    ci95: tuple[float, float]
+    """Paired t interval of the mean difference."""
+    ci95_boot: tuple[float, float]
+    """Percentile bootstrap of the mean difference, resampling networks."""
+    p_permutation: float
+    """Two-sided sign-flip permutation test (all 2^n flips for small n)."""
+    p_wilcoxon: float
+    """Two-sided Wilcoxon signed-rank test."""
 
 
 def _boot(samples: Sequence[np.ndarray], statistic, seed: int) -> tuple[float, float]:
@@ -96,3 +117,27 @@ def method_difference(a: Sequence[float], b: Sequence[float], seed: int = 0) -> 
     boot = _boot([x, y], lambda u, v: np.mean(u) - np.mean(v), seed)
     p_mw = float(stats.mannwhitneyu(x, y, alternative="two-sided").pvalue)
     return MethodDifference(diff, (float(ci.low), float(ci.high)), boot, float(perm.pvalue), p_mw)
+
+
+def paired_difference(a: Sequence[float], b: Sequence[float], seed: int = 0) -> PairedDifference:
+    """The same networks under settings A and B: statistics of the differences a_i - b_i
+    (pairs with a non-finite member dropped)."""
+    pairs = [(x, y) for x, y in zip(a, b, strict=True) if math.isfinite(x) and math.isfinite(y)]
+    x = np.asarray([p[0] for p in pairs], dtype=np.float64)
+    y = np.asarray([p[1] for p in pairs], dtype=np.float64)
+    d = x - y
+    diff = float(d.mean()) if d.size else math.nan
+    nan2 = (math.nan, math.nan)
+    if d.size < 2:
+        return PairedDifference(int(d.size), diff, nan2, nan2, math.nan, math.nan)
+    if np.all(d == d[0]):  # no spread: t and rank tests are undefined
+        p = 1.0 if d[0] == 0 else math.nan
+        return PairedDifference(int(d.size), diff, (diff, diff), (diff, diff), p, p)
+    ci = stats.ttest_rel(x, y).confidence_interval(0.95)
+    perm = stats.permutation_test(
+        (x, y), lambda u, v: np.mean(u - v), permutation_type="samples",
+        n_resamples=20_000, rng=np.random.default_rng(seed),
+    )  # fmt: skip
+    p_w = float(stats.wilcoxon(x, y, alternative="two-sided").pvalue)
+    return PairedDifference(int(d.size), diff, (float(ci.low), float(ci.high)),
+                            _boot([d], np.mean, seed), float(perm.pvalue), p_w)  # fmt: skip

@@ -1,6 +1,6 @@
 """``activeslam sweep``: plan a spec, run its unfinished networks as Ray Tune trials, then
-write the across-network tables (``networks.csv``, ``summary.csv``, ``differences.csv``)
-and the headline table (``summary.md``)."""
+write the across-network tables (``networks.csv``, ``summary.csv``, ``differences.csv``,
+``modes.csv``) and the headline table (``summary.md``)."""
 
 from __future__ import annotations
 

@@ -10,6 +10,9 @@
 - ``differences.csv``: per method pair and level, the difference of the means over
   networks (return and retention), its Welch and bootstrap intervals, and the
   permutation and Mann-Whitney p-values (:mod:`activeslam.robustness.networks`).
+- ``modes.csv``: per method, acting mode other than ``greedy`` and level, the paired
+  difference mode - greedy on the same networks (return, collisions, coverage), with
+  paired t and bootstrap intervals and the sign-flip and Wilcoxon p-values.
 """
 
 from __future__ import annotations
@@ -29,11 +32,12 @@ from activeslam.robustness.networks import (
     MethodDifference,
     across_networks,
     method_difference,
+    paired_difference,
     retention,
 )
 from activeslam.robustness.statistics import mean_ci
 
-__all__ = ["network_rows", "summary_rows", "difference_rows", "write_tables"]
+__all__ = ["network_rows", "summary_rows", "difference_rows", "mode_rows", "write_tables"]
 
 _CELL = ("protocol", "world", "mode", "noise", "level")
 
@@ -180,6 +184,40 @@ def difference_rows(rows: list[dict], pairs, seed: int = 0) -> list[dict]:
     return out
 
 
+_MODE_FIELDS = {"return": "return_mean", "collisions": "collisions_mean",
+                "coverage": "coverage_mean"}  # fmt: skip
+
+
+def mode_rows(rows: list[dict], seed: int = 0) -> list[dict]:
+    """``modes.csv``'s rows: each acting mode against greedy acting, network by network."""
+    cells = _cells(rows)
+    out = []
+    for cell in sorted(cells, key=_sort_key):
+        protocol, world, mode, noise, level = cell
+        greedy = (protocol, world, "greedy", noise, level)
+        if mode == "greedy" or greedy not in cells:
+            continue
+        for method in sorted(set(cells[cell]) & set(cells[greedy])):
+            row = {**dict(zip(_CELL, cell, strict=True)), "method": method}
+            for name, field in _MODE_FIELDS.items():
+                row.update(_paired_columns(name, _values(cells, cell, method, field),
+                                           _values(cells, greedy, method, field), seed))  # fmt: skip
+            out.append(row)
+    return out
+
+
+def _paired_columns(name: str, mode: dict[str, float], greedy: dict[str, float], seed: int):
+    """``<name>_greedy``, ``_diff``, its paired t and bootstrap intervals and p-values."""
+    nets = sorted(set(mode) & set(greedy))
+    d = paired_difference([mode[n] for n in nets], [greedy[n] for n in nets], seed)
+    return {
+        f"{name}_networks": d.n_networks, f"{name}_greedy": float(np.mean([greedy[n] for n in nets])),
+        f"{name}_diff": d.difference, f"{name}_ci_lo": d.ci95[0], f"{name}_ci_hi": d.ci95[1],
+        f"{name}_boot_lo": d.ci95_boot[0], f"{name}_boot_hi": d.ci95_boot[1],
+        f"{name}_p_permutation": d.p_permutation, f"{name}_p_wilcoxon": d.p_wilcoxon,
+    }  # fmt: skip
+
+
 def _retention_difference(cells, cell, a: str, b: str, seed: int) -> MethodDifference:
     """Retention of a - retention of b (NaN at the clean level, where both are 1)."""
     if cell[3] == "none":
@@ -216,11 +254,12 @@ def _fmt(v):
 
 def write_tables(out: Path, plan, pairs, seed: int = 0,
                  dest: Path | None = None) -> dict[str, list[dict]]:  # fmt: skip
-    """Write ``networks.csv``, ``summary.csv`` and ``differences.csv`` of the finished runs
-    under ``out`` into ``dest`` (default ``out``)."""
+    """Write ``networks.csv``, ``summary.csv``, ``differences.csv`` and ``modes.csv`` of the
+    finished runs under ``out`` into ``dest`` (default ``out``)."""
     rows = network_rows(out, plan)
     tables = {"networks": rows, "summary": summary_rows(rows, seed),
-              "differences": difference_rows(rows, pairs, seed)}  # fmt: skip
+              "differences": difference_rows(rows, pairs, seed),
+              "modes": mode_rows(rows, seed)}  # fmt: skip
     for name, table in tables.items():
         _write_csv(Path(dest or out) / f"{name}.csv", table)
     return tables
