@@ -4,8 +4,11 @@ evaluation runs read back as typed records, an older schema refused in one line.
 import csv
 import json
 import shutil
+from pathlib import Path
 
+import numpy as np
 import pytest
+from scipy import stats
 
 from activeslam.apps.evaluation import EvalConfig, evaluate
 from activeslam.cli import main
@@ -132,3 +135,35 @@ def test_an_evaluation_of_an_older_schema_is_one_line_exit_2(runs, tmp_path, cap
     (old / "metrics.json").write_text(json.dumps(metrics))
     with pytest.raises(ResultError, match=r"levels\[0\]\.return: missing field 'mean'"):
         collect([old])
+
+
+def test_zoo_networks_are_training_runs_grouped_by_method():
+    """The package's zoo holds exported networks with their epochs.csv: the report reads
+    each as a training run of its method (split Bayes is ``bayes``)."""
+    from activeslam.report.collect import train_method
+    from activeslam.report.figures import seed_band
+
+    zoo = Path(__file__).resolve().parents[2] / "src" / "activeslam" / "models" / "zoo"
+    _, trains = collect([zoo])
+    assert sorted(t.method for t in trains) == ["bayes"] * 5 + ["det"] * 5
+    assert train_method("bayes", {"a2c": {"objective": "thesis"}}) == "bayes-thesis"
+    assert train_method("det", {"a2c": {"objective": "thesis"}}) == "det"
+    det = [t for t in trains if t.method == "det"]
+    steps, mean, half = seed_band(det)
+    ret = np.array([[r["epoch/return_mean"] for r in t.rows if r["step"] in steps] for t in det])
+    assert ret.shape == (5, len(steps)) and len(steps) >= 10
+    np.testing.assert_allclose(mean, ret.mean(axis=0))
+    ref = stats.t.ppf(0.975, 4) * ret.std(axis=0, ddof=1) / np.sqrt(5)
+    np.testing.assert_allclose(half, ref)
+
+
+def test_seed_band_interpolates_onto_the_shared_steps():
+    from activeslam.report.collect import TrainRun
+    from activeslam.report.figures import seed_band
+
+    a = TrainRun(Path("a"), "det", [{"step": s, "epoch/return_mean": s / 10} for s in (10, 20, 30)])
+    b = TrainRun(Path("b"), "det", [{"step": s, "epoch/return_mean": s - 12.0} for s in (12, 22, 28)])
+    steps, mean, half = seed_band([a, b])
+    np.testing.assert_array_equal(steps, [10, 20])  # b stops at 28
+    np.testing.assert_allclose(mean, [0.5, 5.0])  # b: held at 0 before 12, then 8 at 20
+    assert np.all(np.isnan(seed_band([a])[2]))

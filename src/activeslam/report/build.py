@@ -113,6 +113,8 @@ def _figures(evals: list[EvalRun], trains: list[TrainRun], fig_dir: Path) -> Fig
     figs: Figures = []
     if trains:
         figs.append(("Training curves", F.training_curves(trains, fig_dir)))
+    if any(sum(t.method == m for t in trains) > 1 for m in {t.method for t in trains}):
+        figs.append(("Learning curves across training seeds", F.learning_curves(trains, fig_dir)))
     if not evals:
         return [(h, [p for p in ps if p.suffix == ".png"]) for h, ps in figs if ps]
     for noise in (n for n in _NOISES if any(r.noise == n for r in evals)):

@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 from activeslam.errors import ConfigError, ResultError
 from activeslam.results import EpochRecord, EvaluationResult, LevelSummary, from_json, read_result
 
@@ -61,11 +63,25 @@ class EvalRun:
 
 @dataclass
 class TrainRun:
-    """A training run directory (its ``epochs.csv``)."""
+    """A training run directory (its ``epochs.csv``), or an exported network with its
+    training curve (``epochs.csv`` next to ``meta.json``, as in ``models/zoo``)."""
 
     path: Path
     agent: str
     rows: list[dict[str, float]]
+    method: str = ""
+    """``det``, ``bayes`` (the ``split`` objective) or ``bayes-<objective>``: what the
+    learning-curve bands group by (default: ``agent``)."""
+
+    def __post_init__(self) -> None:
+        self.method = self.method or self.agent
+
+
+def train_method(agent: str, config: dict) -> str:
+    """The method a training config stands for: ``det``, ``bayes`` for the shipped
+    ``split`` objective, else ``bayes-<objective>``."""
+    objective = (config.get("a2c") or {}).get("objective", "split")
+    return agent if agent != "bayes" or objective == "split" else f"bayes-{objective}"
 
 
 def _float(v: str) -> float:
@@ -78,16 +94,14 @@ def _float(v: str) -> float:
 def _load_train(d: Path) -> TrainRun:
     with open(d / "epochs.csv", newline="") as fh:
         rows = [{k: _float(v) for k, v in r.items()} for r in csv.DictReader(fh)]
-    agent = "?"
-    meta = d / "metrics.json"
-    cfg = d / "config.yaml"
-    if meta.exists():
-        agent = _read_json(meta).get("agent", agent)
-    elif cfg.exists():
-        for line in cfg.read_text().splitlines():
-            if line.startswith("agent:"):
-                agent = line.split(":", 1)[1].strip()
-    return TrainRun(d, agent, rows)
+    if (d / "config.yaml").exists():  # a training run
+        config = yaml.safe_load((d / "config.yaml").read_text()) or {}
+    else:  # an exported network: its meta.json holds the training config
+        config = (_read_json(d / "meta.json") or {}).get("config") or {}
+    agent = str(config.get("agent") or "?")
+    if agent == "?" and (d / "metrics.json").exists():
+        agent = _read_json(d / "metrics.json").get("agent", agent)
+    return TrainRun(d, agent, rows, train_method(agent, config))
 
 
 def _read_json(path: Path) -> Any:
@@ -141,7 +155,9 @@ def collect(dirs) -> tuple[list[EvalRun], list[TrainRun]]:
             if (c / "metrics.json").exists() and _is_evaluation(c / "metrics.json"):
                 seen.add(c)
                 evals.append(_load_eval(c))
-            elif (c / "epochs.csv").exists() and (c / "config.yaml").exists():
+            elif (c / "epochs.csv").exists() and any(
+                (c / f).exists() for f in ("config.yaml", "meta.json")
+            ):
                 seen.add(c)
                 trains.append(_load_train(c))
     studies = [d for d in map(Path, dirs) if (d / "detection.md").is_file()]

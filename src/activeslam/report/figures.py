@@ -1,6 +1,8 @@
 """The thesis's figures from evaluation and training runs (matplotlib Agg; PNG and SVG).
 
 - :func:`training_curves`: Fig 4.1, epoch return over env steps (moving average);
+- :func:`learning_curves`: the same per method, the mean over training seeds with its
+  95 % band across seeds;
 - :func:`reward_per_level`: Figs 4.3/4.5 (one panel per agent) and 4.4/4.6 (both
   agents on one axis: Bayes solid, DET dotted): moving average of epoch return over
   evaluation epochs, a line per level;
@@ -18,6 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from scipy import stats
 
 from activeslam.report.collect import EvalRun, TrainRun
 from activeslam.results import LevelSummary
@@ -100,6 +103,52 @@ def training_curves(trains: list[TrainRun], out: Path) -> list[Path]:
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     return save(fig, out, "fig4_1_training")
+
+
+def _method_color(method: str, k: int) -> str:
+    fixed = {"det": "tab:red", "bayes": "tab:blue"}
+    return fixed.get(method, ("tab:green", "tab:purple", "tab:orange", "tab:brown")[k % 4])
+
+
+def seed_band(runs: list[TrainRun]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(steps, mean, 95 % t half-width) of the epoch return across ``runs``, on the epoch
+    steps that every run reached (the first run's grid; the others interpolated onto it).
+    The half-width is NaN with one run."""
+    curves = []
+    for tr in runs:
+        rows = full_epochs(tr.rows)
+        curves.append((np.array([r.get("step", np.nan) for r in rows], dtype=float),
+                       np.array([r.get("epoch/return_mean", np.nan) for r in rows], dtype=float)))  # fmt: skip
+    last = min(s[-1] for s, _ in curves)
+    grid = curves[0][0][curves[0][0] <= last]
+    y = np.array([np.interp(grid, s, r) for s, r in curves])
+    n = len(curves)
+    half = (stats.t.ppf(0.975, n - 1) * y.std(axis=0, ddof=1) / np.sqrt(n) if n > 1
+            else np.full(grid.shape, np.nan))  # fmt: skip
+    return grid, y.mean(axis=0), half
+
+
+def learning_curves(trains: list[TrainRun], out: Path) -> list[Path]:
+    """Epoch return against training steps per method: the mean over training seeds and
+    its 95 % t band across seeds (each seed's curve faint)."""
+    methods = sorted({t.method for t in trains})
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for k, method in enumerate(methods):
+        runs = [t for t in trains if t.method == method and full_epochs(t.rows)]
+        if not runs:
+            continue
+        color = _method_color(method, k)
+        steps, mean, half = seed_band(runs)
+        ax.plot(steps, mean, color=color, label=f"{method} ({len(runs)} seeds)")
+        if len(runs) > 1:
+            ax.fill_between(steps, mean - half, mean + half, color=color, alpha=0.2, lw=0)
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("epoch return (mean over robots)")
+    ax.set_title("Learning curves: mean over training seeds, 95 % t band across seeds")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    return save(fig, out, "learning_curves")
 
 
 def _levels_of(run: EvalRun) -> list[str]:
