@@ -162,7 +162,9 @@ def test_seed_band_interpolates_onto_the_shared_steps():
     from activeslam.report.figures import seed_band
 
     a = TrainRun(Path("a"), "det", [{"step": s, "epoch/return_mean": s / 10} for s in (10, 20, 30)])
-    b = TrainRun(Path("b"), "det", [{"step": s, "epoch/return_mean": s - 12.0} for s in (12, 22, 28)])
+    b = TrainRun(
+        Path("b"), "det", [{"step": s, "epoch/return_mean": s - 12.0} for s in (12, 22, 28)]
+    )
     steps, mean, half = seed_band([a, b])
     np.testing.assert_array_equal(steps, [10, 20])  # b stops at 28
     np.testing.assert_allclose(mean, [0.5, 5.0])  # b: held at 0 before 12, then 8 at 20
