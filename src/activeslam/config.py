@@ -146,6 +146,8 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
     if origin in (dict,):
         if not isinstance(value, Mapping):
             raise ConfigError(f"{where}: expected a mapping, got {value!r}")
+        if len(args) == 2 and dataclasses.is_dataclass(args[1]):  # e.g. dict[str, Variant]
+            return {k: _coerce(args[1], v, f"{where}.{k}") for k, v in value.items()}
         return dict(value)
     return _coerce_scalar(tp, value, where)
 

@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from scipy import stats
 
 from activeslam.apps.sweep import builtin_specs, load_spec, plan_networks, plan_runs, plan_sweep
@@ -64,6 +65,27 @@ def test_a_network_outside_the_zoo_is_trained_into_the_sweep(tmp_path):
     assert net.checkpoint == str(tmp_path / "out/train/det/seed7/checkpoint")
 
 
+def test_a_variant_method_trains_its_agent_with_its_overrides(tmp_path):
+    """A tuned objective as a method: inline keys, or a tune best.yaml's ``overrides``."""
+    best = {"objective": "code", "overrides": {"a2c": {"objective": "code", "nll_weight": 0.3}}}
+    (tmp_path / "best.yaml").write_text(yaml.safe_dump(best))
+    spec = load_spec(_spec(tmp_path, """
+methods: [det, bayes-thesis, bayes-code]
+seeds: [0]
+variants:
+  bayes-thesis: {agent: bayes, overrides: {a2c: {objective: thesis, kl_weight: 1.0e-3}}}
+  bayes-code: {overrides: best.yaml}
+"""))  # fmt: skip
+    nets = {n.name: n for n in plan_networks(spec, tmp_path / "out")}
+    thesis, code = nets["bayes-thesis-seed0"], nets["bayes-code-seed0"]
+    assert thesis.method == "bayes-thesis" and thesis.train.agent == "bayes"
+    assert thesis.train.a2c.objective == "thesis" and thesis.train.a2c.kl_weight == 1e-3
+    assert code.train.a2c.objective == "code" and code.train.a2c.nll_weight == 0.3
+    assert code.checkpoint == str(tmp_path / "out/train/bayes-code/seed0/checkpoint")
+    assert nets["det-seed0"].train is None  # still the zoo's DET seed 0
+    assert spec.method_pairs[0] == ("bayes-thesis", "det")
+
+
 def test_plan_runs_cover_the_grid_and_share_a_levels_dir_per_group(tmp_path):
     spec = load_spec(_spec(tmp_path, """
 methods: [det, bayes]
@@ -102,6 +124,10 @@ evaluate:
         ("differences: [[det, dqn]]\n", "differences"),
         ("train: {config: missing.yaml}\n", "train.config"),
         ("train: {steps: many}\n", "train.steps"),
+        ("variants: {det: {agent: det}}\n", "clash"),
+        ("variants: {x: {agent: dqn}}\n", "variants.x.agent"),
+        ("variants: {x: {overrides: nope.yaml}}\n", "variants.x.overrides"),
+        ("methods: [y]\nvariants: {x: {}}\n", "methods"),
     ],
 )
 def test_a_bad_spec_names_its_field(tmp_path, text, field):

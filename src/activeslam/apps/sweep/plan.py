@@ -72,9 +72,10 @@ def train_config(t: TrainSpec, method: str, seed: int, steps: int | None = None,
     return replace_from_dict(cfg, {"progress": False, "tensorboard": False, "threads": 1})
 
 
-def _zoo_match(cfg: TrainConfig) -> Path | None:
-    """The zoo's network trained with ``cfg`` for exactly ``cfg.steps``, if there is one."""
-    d = ZOO / cfg.agent / f"seed{cfg.seed}"
+def _zoo_match(cfg: TrainConfig, method: str) -> Path | None:
+    """The zoo's ``method`` network trained with ``cfg`` for exactly ``cfg.steps``, if
+    there is one."""
+    d = ZOO / method / f"seed{cfg.seed}"
     try:
         meta = json.loads((d / "meta.json").read_text())
     except (OSError, ValueError):
@@ -88,9 +89,10 @@ def plan_networks(spec: SweepSpec, out: Path) -> list[Network]:
     """Every network of ``spec``: trained methods x seeds, named networks, baselines."""
     nets = []
     for method in spec.methods:
+        variant = spec.variant(method)
         for seed in spec.seeds:
-            cfg = train_config(spec.train, method, seed)
-            zoo = _zoo_match(cfg) if spec.train.zoo else None
+            cfg = train_config(spec.train, variant.agent, seed, extra=variant.overrides)
+            zoo = _zoo_match(cfg, method) if spec.train.zoo else None
             if zoo is not None:
                 nets.append(Network(f"{method}-seed{seed}", method, seed, str(zoo)))
             else:

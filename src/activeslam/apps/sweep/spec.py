@@ -23,7 +23,15 @@ from activeslam.errors import ConfigError
 from activeslam.policy import BASELINES
 from activeslam.robustness.perturbations import DEFAULT_LEVELS, NOISES
 
-__all__ = ["EvalSpec", "SweepSpec", "TrainSpec", "builtin_specs", "load_spec", "resolve_checkpoint"]
+__all__ = [
+    "EvalSpec",
+    "MethodVariant",
+    "SweepSpec",
+    "TrainSpec",
+    "builtin_specs",
+    "load_spec",
+    "resolve_checkpoint",
+]
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
 SPECS = Path(__file__).resolve().parent / "specs"
@@ -106,12 +114,26 @@ class EvalSpec:
 
 
 @dataclass(frozen=True)
+class MethodVariant:
+    """A named method beyond ``det`` and ``bayes``: an agent trained with further config
+    keys (for example a tuned objective, ``activeslam tune``'s ``best.yaml``)."""
+
+    agent: str = "bayes"
+    """``det`` or ``bayes``."""
+    overrides: dict | str = field(default_factory=dict)
+    """Training-config keys applied after ``train.overrides``: a nested mapping, or a YAML
+    file (relative to the spec) holding one, or a ``best.yaml`` (its ``overrides``)."""
+
+
+@dataclass(frozen=True)
 class SweepSpec:
     """Methods x training seeds (trained or reused) plus named checkpoints, each evaluated
     through every protocol, world, mode, evaluation seed and level of ``evaluate``."""
 
     methods: tuple[str, ...] = ("det", "bayes")
-    """Trained methods (``det``, ``bayes``)."""
+    """Trained methods: ``det``, ``bayes`` or a name of ``variants``."""
+    variants: dict[str, MethodVariant] = field(default_factory=dict)
+    """Further methods by name (``bayes-thesis``, ...): their agent and config keys."""
     seeds: tuple[int, ...] | str = (0,)
     """Training seeds: a list, or a range such as ``0-4``."""
     networks: dict[str, str] = field(default_factory=dict)
@@ -124,13 +146,22 @@ class SweepSpec:
     evaluate: EvalSpec = field(default_factory=EvalSpec)
 
     def __post_init__(self) -> None:
-        _subset("methods", self.methods, AGENTS)
+        clash = set(self.variants) & set(AGENTS)
+        if clash:
+            raise ConfigError(f"variants: names {sorted(clash)} clash with an agent")
+        for name, v in self.variants.items():
+            _subset(f"variants.{name}.agent", (v.agent,), AGENTS)
+        _subset("methods", self.methods, AGENTS + tuple(self.variants))
         object.__setattr__(self, "seeds", _seed_list(self.seeds))
         clash = set(self.networks) & (set(self.methods) | set(self.evaluate.baselines))
         if clash:
             raise ConfigError(f"networks: names {sorted(clash)} clash with a method or baseline")
         for a, b in self.method_pairs:
             _subset("differences", (a, b), self.methods + tuple(self.networks))
+
+    def variant(self, method: str) -> MethodVariant:
+        """``method``'s agent and config keys (``det`` and ``bayes``: the agent alone)."""
+        return self.variants.get(method) or MethodVariant(agent=method)
 
     @property
     def method_pairs(self) -> tuple[tuple[str, str], ...]:
@@ -189,4 +220,20 @@ def load_spec(spec: str | Path) -> SweepSpec:
         if not Path(config).is_file():
             raise ConfigError(f"{path}: train.config: no such file {config}")
     train = dataclasses.replace(parsed.train, config=config)
-    return dataclasses.replace(parsed, networks=networks, train=train)
+    variants = {name: _read_overrides(v, base, f"{path}: variants.{name}.overrides")
+                for name, v in parsed.variants.items()}  # fmt: skip
+    return dataclasses.replace(parsed, networks=networks, train=train, variants=variants)
+
+
+def _read_overrides(v: MethodVariant, base: Path, where: str) -> MethodVariant:
+    """``v`` with a file of overrides read (a ``best.yaml``: its ``overrides``)."""
+    if not isinstance(v.overrides, str):
+        return v
+    f = (base / v.overrides).resolve()
+    if not f.is_file():
+        raise ConfigError(f"{where}: no such file {f}")
+    data = read_yaml(f)
+    data = data.get("overrides", data) if isinstance(data, dict) else data
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: {f} holds no mapping of config keys")
+    return dataclasses.replace(v, overrides=data)
