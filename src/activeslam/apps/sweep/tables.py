@@ -254,12 +254,14 @@ def _fmt(v):
 
 def write_tables(out: Path, plan, pairs, seed: int = 0,
                  dest: Path | None = None) -> dict[str, list[dict]]:  # fmt: skip
-    """Write ``networks.csv``, ``summary.csv``, ``differences.csv`` and ``modes.csv`` of the
-    finished runs under ``out`` into ``dest`` (default ``out``)."""
+    """Write ``networks.csv``, ``summary.csv``, ``differences.csv`` and (with acting modes
+    other than greedy) ``modes.csv`` of the finished runs under ``out`` into ``dest``
+    (default ``out``)."""
     rows = network_rows(out, plan)
     tables = {"networks": rows, "summary": summary_rows(rows, seed),
               "differences": difference_rows(rows, pairs, seed),
               "modes": mode_rows(rows, seed)}  # fmt: skip
     for name, table in tables.items():
-        _write_csv(Path(dest or out) / f"{name}.csv", table)
+        if name != "modes" or table:  # modes.csv only for a sweep with non-greedy modes
+            _write_csv(Path(dest or out) / f"{name}.csv", table)
     return tables
