@@ -75,7 +75,7 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "src" / "activeslam" / "models"
 DEFAULT_CHECKPOINTS = (
-    "src/activeslam/models/bayes",
+    "src/activeslam/models/original/bayes",
     "src/activeslam/models/zoo/bayes/seed0",
     "src/activeslam/models/zoo/bayes/seed1",
     "src/activeslam/models/zoo/bayes/seed2",

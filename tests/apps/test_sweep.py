@@ -40,7 +40,7 @@ def test_study_reuses_the_zoo_networks_trained_with_the_shipped_config(tmp_path)
             net = nets[f"{method}-seed{seed}"]
             assert net.train is None, f"{net.name} would be retrained: its config differs"
             assert Path(net.checkpoint) == zoo / method / f"seed{seed}"
-    assert nets["det-shipped"].method == "det-shipped"
+    assert nets["det-original"].method == "det-original"
 
 
 def test_trials_go_round_robin_over_methods(tmp_path):
@@ -49,8 +49,8 @@ def test_trials_go_round_robin_over_methods(tmp_path):
     assert names[:6] == [
         "det-seed0",
         "bayes-seed0",
-        "det-shipped",
-        "bayes-shipped",
+        "det-original",
+        "bayes-original",
         "det-seed1",
         "bayes-seed1",
     ]  # each named network is its own group

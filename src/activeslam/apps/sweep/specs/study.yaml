@@ -1,12 +1,14 @@
 # The robustness study with the trained network as the unit (protocol v2): 5 networks per
 # method (the package's zoo: 300k steps on circuit2 with the shipped training config),
-# plus the shipped pair, each through every thesis level of Gaussian noise and FGSM and the
-# clean level, 16 robot-epochs of 1500 steps per level and network.
+# plus the original shipped pair (models/original: DET seed 0, Bayes the best of seeds
+# 0-2, shipped until the median networks replaced them), each through every thesis level
+# of Gaussian noise and FGSM and the clean level, 16 robot-epochs of 1500 steps per level
+# and network.
 methods: [det, bayes]
 seeds: 0-4
 networks:
-  det-shipped: builtin:det
-  bayes-shipped: builtin:bayes
+  det-original: builtin:original/det
+  bayes-original: builtin:original/bayes
 train:
   steps: 300000
   world: circuit2
