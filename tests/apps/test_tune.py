@@ -1,5 +1,6 @@
 """``activeslam tune``: search specs, and a tiny ASHA search end to end on a local Ray."""
 
+import json
 import math
 import subprocess
 import sys
@@ -60,6 +61,31 @@ def test_a_tiny_search_runs_and_resumes(tmp_path):
     best = yaml.safe_load((tmp_path / "thesis" / "best.yaml").read_text())
     assert best["steps"] == 512 and math.isfinite(best["final_return"])
     assert best["overrides"]["a2c"]["objective"] == "thesis"
+    md = (tmp_path / "tuning.md").read_text()
+    forward = json.loads((tmp_path / "reference" / "forward.json").read_text())["return_mean"]
+    assert f"Forward-only driving scores {forward:.0f}" in md and "- `thesis`" in md
+    assert len((tmp_path / "tuning.csv").read_text().splitlines()) == 1 + 3
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stdout + again.stderr
     assert (tmp_path / "thesis" / "trials.csv").read_text().splitlines() == table
+
+
+def _rows(*finals, steps=100_000):
+    return [{"objective": "thesis", "trial": f"t{i}", "steps": steps, "final_return": f}
+            for i, f in enumerate(finals)]  # fmt: skip
+
+
+def test_the_verdict_compares_the_best_full_budget_trial_with_forward_only(tmp_path):
+    from activeslam.apps.tuning.tables import tuning_markdown, write_tuning_tables
+
+    spec = load_tune_spec("objectives")
+    rows = {"thesis": _rows(900.0, 1200.0), "thesis-inside": _rows(700.0),
+            "code": _rows(1500.0, steps=25_000)}  # fmt: skip
+    md = tuning_markdown(rows, spec, forward=1000.0)
+    assert "`thesis` learns with these settings" in md and "`t1` 1200" in md
+    assert "`thesis-inside` does not learn in this space" in md
+    assert "`code`: 1 of 24 trials started, 0 at 100000 steps; none has" in md
+    assert "(search unfinished)" in md  # 2 of 24 trials
+    write_tuning_tables(tmp_path, spec, rows, 1000.0)
+    lines = (tmp_path / "tuning.csv").read_text().splitlines()
+    assert lines[0] == "objective,trial,steps,final_return" and len(lines) == 5

@@ -13,6 +13,7 @@ import yaml
 
 from activeslam.apps.sweep.ray_runner import fit
 from activeslam.apps.tuning.spec import TuneSpec, load_tune_spec
+from activeslam.apps.tuning.tables import forward_reference, write_tuning_tables
 from activeslam.apps.tuning.trial import SearchSetup, nested, search_trial
 from activeslam.config import to_dict
 from activeslam.rundir import RunLock
@@ -86,7 +87,8 @@ def run_tune(spec: str | Path, out: str | Path, *, cpus: int | None = None,
              trial_initializer: Callable[[], None] | None = None) -> dict[str, list[dict]]:  # fmt: skip
     """Run (or resume) every objective's search; write ``OUT/<objective>/trials.csv`` (all
     trials) and ``best.yaml`` (the best trial that reached the full budget, as training
-    overrides). Returns the rows by objective."""
+    overrides), then ``OUT/tuning.csv`` and ``OUT/tuning.md`` (every objective, with its
+    verdict against forward-only driving). Returns the rows by objective."""
     parsed = load_tune_spec(spec)
     with RunLock(out, "tune") as locked:
         root = locked.resolve()
@@ -97,4 +99,5 @@ def run_tune(spec: str | Path, out: str | Path, *, cpus: int | None = None,
             _search(parsed, objective, setup, cpus=cpus, address=address, verbose=verbose)
             tables[objective] = trial_rows(root, parsed, objective)
             _write(root / objective, tables[objective])
+        write_tuning_tables(root, parsed, tables, forward_reference(parsed, root))
     return tables

@@ -1,0 +1,105 @@
+"""The search's tables: every trial of every objective (``tuning.csv``) and a Markdown
+summary (``tuning.md``) that states, per objective, whether any configuration learns.
+
+"Learns" means: the best trial that reached the full budget scores a higher greedy return
+than forward-only driving (the ``forward`` baseline) under the very evaluation that scores
+the trials (:attr:`TuneSpec.evaluate`: protocol, epochs, steps, robots, seed). Forward-only
+is the floor the issue sets: a policy that never turns earns +2 per straight step until it
+crashes, so a network below it has learned less than "go straight".
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+from activeslam.apps.tuning.spec import TuneSpec
+
+__all__ = ["forward_reference", "tuning_markdown", "write_tuning_tables"]
+
+
+def forward_reference(spec: TuneSpec, out: Path) -> float:
+    """Forward-only's mean clean return under the trials' evaluation, stored in
+    ``OUT/reference/forward.json`` (computed once)."""
+    path = Path(out) / "reference" / "forward.json"
+    if path.is_file():
+        return float(json.loads(path.read_text())["return_mean"])
+    from activeslam.apps.evaluation import EvalConfig, evaluate
+
+    e = spec.evaluate
+    cfg = EvalConfig(noise="none", epochs=e.epochs, epoch_steps=e.epoch_steps, robots=e.robots,
+                     seed=e.seed, protocol=e.protocol, world=spec.train.world)  # fmt: skip
+    level = evaluate("forward", cfg).levels[0]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"return_mean": level.return_.mean,
+                                "ci95": list(level.return_.ci95),
+                                "collisions_mean": level.collisions.mean,
+                                "evaluate": json.loads(json.dumps(vars(e)))}, indent=1))  # fmt: skip
+    return float(level.return_.mean)
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return "" if math.isnan(v) else f"{v:.4g}"
+    return str(v)
+
+
+def _table(rows: list[dict], columns: list[str]) -> list[str]:
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(_fmt(r.get(c, "")) for c in columns) + " |" for r in rows]
+    return lines
+
+
+def _verdict(objective: str, rows: list[dict], spec: TuneSpec, forward: float) -> str:
+    done = [r for r in rows if r["steps"] == spec.max_steps and math.isfinite(r["final_return"])]
+    state = f"{len(rows)} of {spec.trials} trials started, {len(done)} at {spec.max_steps} steps"
+    if not done:
+        return f"- `{objective}`: {state}; none has reached the full budget yet."
+    best = max(done, key=lambda r: r["final_return"])
+    beats = best["final_return"] > forward
+    what = (
+        "learns with these settings: its best configuration beats forward-only"
+        if beats
+        else "does not learn in this space: no configuration beats forward-only"
+    )
+    partial = "" if len(rows) >= spec.trials else " (search unfinished)"
+    return (
+        f"- `{objective}` {what}{partial}: best trial `{best['trial']}` "
+        f"{best['final_return']:.0f} against forward-only {forward:.0f} ({state})."
+    )
+
+
+def tuning_markdown(rows: dict[str, list[dict]], spec: TuneSpec, forward: float) -> str:
+    """``tuning.md``: the verdicts, then every trial of each objective, best first."""
+    e = spec.evaluate
+    lines = ["# Hyperparameter search: can the thesis's objectives learn?", "",
+             f"Each trial trains one sampled configuration on `{spec.train.world}` up to "
+             f"{spec.max_steps} steps and is scored after every {spec.report_every} by a "
+             f"greedy protocol-{e.protocol} evaluation ({e.epochs} robot-epochs of "
+             f"{e.epoch_steps} steps, seed {e.seed}); ASHA (grace {spec.grace_steps}, "
+             f"reduction factor {spec.reduction_factor:g}) stops the trials behind. "
+             f"Forward-only driving scores {forward:.0f} under the same evaluation.", ""]  # fmt: skip
+    lines += [_verdict(o, rows.get(o, []), spec, forward) for o in spec.objectives] + [""]
+    for objective in spec.objectives:
+        table = rows.get(objective, [])
+        if table:
+            columns = [c for c in table[0] if c != "objective"]
+            lines += [f"## `{objective}`", "", *_table(table, columns), ""]
+    return "\n".join(lines)
+
+
+def write_tuning_tables(out: Path, spec: TuneSpec, rows: dict[str, list[dict]],
+                        forward: float, dest: Path | None = None) -> None:  # fmt: skip
+    """``tuning.csv`` (all trials, every objective) and ``tuning.md`` into ``dest`` (default
+    ``out``)."""
+    dest = Path(dest or out)
+    dest.mkdir(parents=True, exist_ok=True)
+    flat = [r for o in spec.objectives for r in rows.get(o, [])]
+    columns = list(dict.fromkeys(k for r in flat for k in r))
+    with open(dest / "tuning.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=columns, lineterminator="\n")
+        w.writeheader()
+        w.writerows({k: _fmt(r.get(k, "")) for k in columns} for r in flat)
+    (dest / "tuning.md").write_text(tuning_markdown(rows, spec, forward))
