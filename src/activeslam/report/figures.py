@@ -97,12 +97,17 @@ def training_curves(trains: list[TrainRun], out: Path) -> list[Path]:
         color = "tab:blue" if tr.agent == "bayes" else "tab:red"
         ax.plot(steps, ret, color=color, alpha=0.3, lw=0.8)
         ax.plot(steps, moving_average(ret, 10), color=color, label=f"{tr.agent} ({tr.path.name})")
+    _return_axes(ax, "Training (thesis Fig 4.1): Bayes blue, DET red; moving average of 10")
+    return save(fig, out, "fig4_1_training")
+
+
+def _return_axes(ax, title: str) -> None:
+    """Label a training-return-against-steps axis."""
     ax.set_xlabel("env steps")
     ax.set_ylabel("epoch return (mean over robots)")
-    ax.set_title("Training (thesis Fig 4.1): Bayes blue, DET red; moving average of 10")
+    ax.set_title(title)
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
-    return save(fig, out, "fig4_1_training")
 
 
 def _method_color(method: str, k: int) -> str:
@@ -143,11 +148,7 @@ def learning_curves(trains: list[TrainRun], out: Path) -> list[Path]:
         ax.plot(steps, mean, color=color, label=f"{method} ({len(runs)} seeds)")
         if len(runs) > 1:
             ax.fill_between(steps, mean - half, mean + half, color=color, alpha=0.2, lw=0)
-    ax.set_xlabel("env steps")
-    ax.set_ylabel("epoch return (mean over robots)")
-    ax.set_title("Learning curves: mean over training seeds, 95 % t band across seeds")
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
+    _return_axes(ax, "Learning curves: mean over training seeds, 95 % t band across seeds")
     return save(fig, out, "learning_curves")
 
 
