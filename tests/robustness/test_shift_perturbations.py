@@ -35,8 +35,9 @@ def _rngs(n, seed=0):
 
 @pytest.fixture(scope="module")
 def shipped():
-    """The shipped trained agents: an untrained actor's outputs barely move under attack."""
-    return {k: load_actor(MODELS / k) for k in ("bayes", "det")}
+    """The original shipped agents (models/original), on which the attacks' effects below
+    were measured: an untrained actor's outputs barely move under attack."""
+    return {k: load_actor(MODELS / "original" / k) for k in ("bayes", "det")}
 
 
 def test_every_noise_is_registered():

@@ -38,7 +38,9 @@ from activeslam.vdp import (
 )
 
 TINY = torch.finfo(torch.float32).tiny
-SHIPPED = Path(activeslam.__file__).parent / "models" / "bayes"
+# The original shipped Bayes actor (models/original): the trained network these numerics
+# were measured on (docs/vdp.md, "Numerics").
+SHIPPED = Path(activeslam.__file__).parent / "models" / "original" / "bayes"
 CI = settings(max_examples=50, deadline=timedelta(seconds=5), derandomize=True, database=None)
 SLOW = settings(max_examples=1000, deadline=timedelta(seconds=5), database=None)
 
