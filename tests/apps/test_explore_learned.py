@@ -36,13 +36,30 @@ def test_builtin_network_explores_a_procedural_world(tmp_path):
     assert json.loads((tmp_path / "out" / "metrics.json").read_text())["agent"] == "builtin:det"
 
 
-def test_builtin_network_explores_a_ros_map(tmp_path):
+@pytest.mark.parametrize("agent", ["builtin:det", "builtin:explorer"])
+def test_builtin_network_explores_a_ros_map(tmp_path, agent):
     data = np.zeros((50, 70), dtype=np.int8)  # a 3.5 m x 2.5 m walled room at 0.05 m
     data[[0, -1], :] = 100
     data[:, [0, -1]] = 100
     write_map(OccupancyMap(data, 0.05, (-1.0, -1.0, 0.0)), tmp_path / "room.yaml")
     assert (tmp_path / "room.pgm").is_file()
-    _explore(tmp_path / "out", tmp_path / "room.yaml", 20)
+    _explore(tmp_path / "out", tmp_path / "room.yaml", 20, agent)
+
+
+def _wall(name: str, x: float, y: float, sx: float, sy: float) -> str:
+    return (f"<model name='{name}'><static>true</static><pose>{x} {y} 0.25 0 0 0</pose>"
+            f"<link name='l'><collision name='c'><geometry><box><size>{sx} {sy} 0.5</size>"
+            "</box></geometry></collision></link></model>")  # fmt: skip
+
+
+def test_the_shipped_explorer_explores_a_gazebo_world(tmp_path):
+    """``models/explorer`` on an SDF world it never saw: a 4 m x 3 m room of four walls."""
+    walls = [_wall("n", 0, 1.5, 4.1, 0.1), _wall("s", 0, -1.5, 4.1, 0.1),
+             _wall("e", 2, 0, 0.1, 3.1), _wall("w", -2, 0, 0.1, 3.1)]  # fmt: skip
+    world = tmp_path / "room.world"
+    world.write_text(f"<sdf version='1.6'><world name='room'>{''.join(walls)}</world></sdf>")
+    result = _explore(tmp_path / "out", world, 30, "builtin:explorer")
+    assert result.distance > 0.0
 
 
 @pytest.mark.parametrize("agent", ["no/such/dir", "builtin:nope", "frontierx"])

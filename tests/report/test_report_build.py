@@ -145,9 +145,12 @@ def test_zoo_networks_are_training_runs_grouped_by_method():
 
     zoo = Path(__file__).resolve().parents[2] / "src" / "activeslam" / "models" / "zoo"
     _, trains = collect([zoo])
-    assert sorted(t.method for t in trains) == ["bayes"] * 5 + ["det"] * 5
+    methods = sorted(t.method for t in trains)
+    assert methods == ["bayes"] * 5 + ["det"] * 5 + ["explorer-bayes"] * 3 + ["explorer-det"] * 3
     assert train_method("bayes", {"a2c": {"objective": "thesis"}}) == "bayes-thesis"
     assert train_method("det", {"a2c": {"objective": "thesis"}}) == "det"
+    explore = {"env": {"reward": {"preset": "exploration", "crash_penalty": -5.0}}}
+    assert train_method("det", explore) == "explorer-det"
     det = [t for t in trains if t.method == "det"]
     steps, mean, half = seed_band(det)
     ret = np.array([[r["epoch/return_mean"] for r in t.rows if r["step"] in steps] for t in det])

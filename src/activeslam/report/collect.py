@@ -79,9 +79,13 @@ class TrainRun:
 
 def train_method(agent: str, config: dict) -> str:
     """The method a training config stands for: ``det``, ``bayes`` for the shipped
-    ``split`` objective, else ``bayes-<objective>``."""
+    ``split`` objective, else ``bayes-<objective>``; prefixed ``explorer-`` when it trains
+    with the ``exploration`` reward."""
     objective = (config.get("a2c") or {}).get("objective", "split")
-    return agent if agent != "bayes" or objective == "split" else f"bayes-{objective}"
+    method = agent if agent != "bayes" or objective == "split" else f"bayes-{objective}"
+    reward = (config.get("env") or {}).get("reward")
+    preset = reward.get("preset") if isinstance(reward, dict) else reward
+    return f"explorer-{method}" if preset == "exploration" else method
 
 
 def _float(v: str) -> float:
