@@ -197,3 +197,32 @@ def test_kl_divergence_gradcheck_and_second_derivatives(gen):
     # d/drho of 0.5 d (1/sp2 - 1/s) sigmoid(rho), with ds/drho = sigmoid, dsigmoid = sig (1 - sig)
     ref = 0.5 * d0 * (sig * sig / (s * s) + (1.0 / 1.5 - 1.0 / s) * sig * (1.0 - sig))
     torch.testing.assert_close(h_rho, ref)
+
+
+def test_cholesky_with_jitter_raises_the_jitter_only_where_needed():
+    """A covariance that rounding left slightly indefinite (eigenvalue -2e-3 < -eps) is
+    factored with a tenfold jitter; a positive definite one exactly as before; a strongly
+    indefinite one still raises (the trial should fail, not learn from a made-up loss)."""
+    from activeslam.vdp.losses import JITTER_TRIES, cholesky_with_jitter
+
+    q, _ = torch.linalg.qr(torch.randn(3, 3, generator=torch.Generator().manual_seed(0)))
+    good = q @ torch.diag(torch.tensor([1.0, 0.5, 0.1])) @ q.T
+    near = q @ torch.diag(torch.tensor([1.0, 0.5, -2e-3])) @ q.T
+    chol = cholesky_with_jitter(torch.stack([good, near]), 1e-3)
+    eye = torch.eye(3)
+    assert torch.equal(chol[0], torch.linalg.cholesky(good + 1e-3 * eye))
+    torch.testing.assert_close(chol[1], torch.linalg.cholesky(near + 1e-2 * eye))
+    with pytest.raises(torch.linalg.LinAlgError, match="1 matrices"):
+        far = q @ torch.diag(torch.tensor([1.0, 0.5, -(10.0 ** (JITTER_TRIES - 1))])) @ q.T
+        cholesky_with_jitter(torch.stack([good, far]), 1e-3)
+
+
+def test_nll_of_a_slightly_indefinite_covariance_is_finite_with_gradients():
+    q, _ = torch.linalg.qr(torch.randn(3, 3, generator=torch.Generator().manual_seed(1)))
+    cov = (q @ torch.diag(torch.tensor([0.3, 0.2, -5e-3])) @ q.T).requires_grad_()
+    mean = torch.tensor([[0.2, 0.5, 0.3]], requires_grad=True)
+    nll = gaussian_nll(Gaussian(mean, cov=cov.unsqueeze(0)), torch.tensor([[0.0, 1.0, 0.0]]))
+    nll.backward()
+    assert (
+        torch.isfinite(nll) and torch.isfinite(cov.grad).all() and torch.isfinite(mean.grad).all()
+    )

@@ -35,22 +35,46 @@ def kl_divergence(module: nn.Module) -> Tensor:
     return torch.stack(terms).sum()
 
 
+JITTER_TRIES = 4
+"""How often :func:`cholesky_with_jitter` raises a failing element's jitter tenfold."""
+
+
+def cholesky_with_jitter(a: Tensor, eps: float) -> Tensor:
+    """Lower Cholesky factor of ``a + eps I`` (batched). A batch element that float
+    rounding leaves not positive definite gets its jitter raised tenfold, up to
+    ``10**(JITTER_TRIES - 1) * eps``, as GPyTorch's ``psd_safe_cholesky`` does; an element
+    still not positive definite then raises :class:`torch.linalg.LinAlgError`. Elements
+    that factor at ``eps`` are exactly ``cholesky(a + eps I)``."""
+    eye = torch.eye(a.shape[-1], dtype=a.dtype, device=a.device)
+    jitter = torch.full(a.shape[:-2], float(eps), dtype=a.dtype, device=a.device)
+    for _ in range(JITTER_TRIES):
+        chol, info = torch.linalg.cholesky_ex(a + jitter[..., None, None] * eye)
+        bad = info != 0
+        if not bool(bad.any()):
+            return chol
+        jitter = torch.where(bad, jitter * 10.0, jitter)
+    raise torch.linalg.LinAlgError(
+        f"cholesky_with_jitter: {int(bad.sum())} matrices not positive definite even with "
+        f"jitter {10 ** (JITTER_TRIES - 1) * eps:g}"
+    )
+
+
 def gaussian_nll(
     pred: Gaussian, target: Tensor, eps: float = 1e-3, reduction: str = "mean"
 ) -> Tensor:
     """NLL of ``target`` (B, n) under N(mean, Sigma + eps I) (docs/design.md, "VDP formulas").
 
     0.5 (y - mu)^T (Sigma + eps I)^-1 (y - mu) + 0.5 log det(Sigma + eps I), by batched
-    Cholesky. ``pred`` may carry a full ``cov`` (B, n, n), diagonal ``var`` (B, n), or
-    neither (then Sigma = 0 and the loss is a scaled squared error plus a constant).
+    Cholesky (:func:`cholesky_with_jitter`: a frame whose Sigma + eps I float rounding
+    leaves indefinite gets a larger jitter). ``pred`` may carry a full ``cov`` (B, n, n),
+    diagonal ``var`` (B, n), or neither (then Sigma = 0 and the loss is a scaled squared
+    error plus a constant).
     """
     if reduction not in REDUCTIONS:
         raise ValueError(f"reduction must be one of {REDUCTIONS}, got {reduction!r}")
     diff = target - pred.mean
     if pred.cov is not None:
-        n = pred.cov.shape[-1]
-        eye = torch.eye(n, dtype=pred.cov.dtype, device=pred.cov.device)
-        chol = torch.linalg.cholesky(pred.cov + eps * eye)
+        chol = cholesky_with_jitter(pred.cov, eps)
         z = torch.linalg.solve_triangular(chol, diff.unsqueeze(-1), upper=False).squeeze(-1)
         logdet = 2.0 * torch.log(chol.diagonal(dim1=-2, dim2=-1)).sum(-1)
         nll = 0.5 * (z * z).sum(-1) + 0.5 * logdet
