@@ -86,6 +86,8 @@ def test_the_verdict_compares_the_best_full_budget_trial_with_forward_only(tmp_p
     assert "`thesis-inside` does not learn in this space" in md
     assert "`code`: 1 of 24 trials started, 0 at 100000 steps; none has" in md
     assert "(search unfinished)" in md  # 2 of 24 trials
+    full = {"thesis": _rows(*[900.0] * 23) + _rows(0.0, steps=0)}
+    assert "1 not yet scored" in tuning_markdown(full, spec, forward=1000.0)
     write_tuning_tables(tmp_path, spec, rows, 1000.0)
     lines = (tmp_path / "tuning.csv").read_text().splitlines()
     assert lines[0] == "objective,trial,steps,final_return" and len(lines) == 5

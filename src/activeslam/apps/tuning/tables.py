@@ -54,7 +54,10 @@ def _table(rows: list[dict], columns: list[str]) -> list[str]:
 
 def _verdict(objective: str, rows: list[dict], spec: TuneSpec, forward: float) -> str:
     done = [r for r in rows if r["steps"] == spec.max_steps and math.isfinite(r["final_return"])]
+    unscored = sum(1 for r in rows if r["steps"] == 0)
     state = f"{len(rows)} of {spec.trials} trials started, {len(done)} at {spec.max_steps} steps"
+    if unscored:
+        state += f", {unscored} not yet scored (running, pending or failed)"
     if not done:
         return f"- `{objective}`: {state}; none has reached the full budget yet."
     best = max(done, key=lambda r: r["final_return"])
@@ -64,7 +67,7 @@ def _verdict(objective: str, rows: list[dict], spec: TuneSpec, forward: float) -
         if beats
         else "does not learn in this space: no configuration beats forward-only"
     )
-    partial = "" if len(rows) >= spec.trials else " (search unfinished)"
+    partial = "" if len(rows) >= spec.trials and not unscored else " (search unfinished)"
     return (
         f"- `{objective}` {what}{partial}: best trial `{best['trial']}` "
         f"{best['final_return']:.0f} against forward-only {forward:.0f} ({state})."
