@@ -77,6 +77,16 @@ class TuneSpec:
         for path, dist in self.space.items():
             _check_distribution(path, dist)
 
+    def eval_config(self):
+        """The clean greedy :class:`~activeslam.apps.evaluation.EvalConfig` that scores a
+        trial (and the forward-only reference)."""
+        from activeslam.apps.evaluation import EvalConfig
+
+        e = self.evaluate
+        return EvalConfig(noise="none", epochs=e.epochs, epoch_steps=e.epoch_steps,
+                          robots=e.robots, seed=e.seed, protocol=e.protocol,
+                          world=self.train.world)  # fmt: skip
+
     @property
     def budgets(self) -> tuple[int, ...]:
         """The step counts at which a trial is evaluated (the last is ``max_steps``)."""

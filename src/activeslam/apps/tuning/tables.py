@@ -26,12 +26,10 @@ def forward_reference(spec: TuneSpec, out: Path) -> float:
     path = Path(out) / "reference" / "forward.json"
     if path.is_file():
         return float(json.loads(path.read_text())["return_mean"])
-    from activeslam.apps.evaluation import EvalConfig, evaluate
+    from activeslam.apps.evaluation import evaluate
 
     e = spec.evaluate
-    cfg = EvalConfig(noise="none", epochs=e.epochs, epoch_steps=e.epoch_steps, robots=e.robots,
-                     seed=e.seed, protocol=e.protocol, world=spec.train.world)  # fmt: skip
-    level = evaluate("forward", cfg).levels[0]
+    level = evaluate("forward", spec.eval_config()).levels[0]
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"return_mean": level.return_.mean,
                                 "ci95": list(level.return_.ci95),

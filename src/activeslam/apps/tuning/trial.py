@@ -59,12 +59,9 @@ def _write_json(path: Path, data) -> None:
 
 
 def _score(checkpoint: Path, spec: TuneSpec) -> float:
-    from activeslam.apps.evaluation import EvalConfig, evaluate
+    from activeslam.apps.evaluation import evaluate
 
-    e = spec.evaluate
-    cfg = EvalConfig(noise="none", epochs=e.epochs, epoch_steps=e.epoch_steps, robots=e.robots,
-                     seed=e.seed, protocol=e.protocol, world=spec.train.world)  # fmt: skip
-    return float(evaluate(str(checkpoint), cfg).levels[0].return_.mean)
+    return float(evaluate(str(checkpoint), spec.eval_config()).levels[0].return_.mean)
 
 
 def run_trial(config: dict[str, Any], setup: SearchSetup, trial_id: str,
