@@ -91,3 +91,35 @@ def test_the_verdict_compares_the_best_full_budget_trial_with_forward_only(tmp_p
     write_tuning_tables(tmp_path, spec, rows, 1000.0)
     lines = (tmp_path / "tuning.csv").read_text().splitlines()
     assert lines[0] == "objective,trial,steps,final_return" and len(lines) == 5
+
+
+def test_a_diverging_trial_is_recorded_as_diverged_not_raised(tmp_path, monkeypatch):
+    """Training that diverges ends the trial with ``diverged.json`` (the step its log
+    reached) and no score; a restored trial does not train again; the tables say so."""
+    import activeslam.apps.tuning.trial as trial_mod
+    from activeslam.agents.trainer import TrainingDivergedError
+    from activeslam.apps.tuning.run import trial_rows
+    from activeslam.apps.tuning.tables import tuning_markdown
+    from activeslam.apps.tuning.trial import SearchSetup, run_trial
+
+    calls = []
+
+    def diverge(cfg, out):
+        calls.append(cfg.steps)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "log.jsonl").write_text('{"step": 4096}\n')
+        raise TrainingDivergedError("training diverged at step 4096: train/nll is nan")
+
+    monkeypatch.setattr(trial_mod, "train_or_resume", diverge)
+    spec = load_tune_spec("objectives")
+    setup, reports = SearchSetup(spec, tmp_path), []
+    config = {"objective": "thesis", "network.rho_init": -4.0}
+    for _ in range(2):
+        run_trial(config, setup, "t0", reports.append)
+    assert calls == [spec.budgets[0]] and reports == []
+    stored = json.loads((tmp_path / "thesis" / "trials" / "t0" / "diverged.json").read_text())
+    assert stored["steps"] == 4096 and "train/nll is nan" in stored["error"]
+    (row,) = trial_rows(tmp_path, spec, "thesis")
+    assert row["status"] == "diverged" and row["diverged_at"] == 4096 and row["steps"] == 0
+    md = tuning_markdown({"thesis": [row]}, spec, forward=1000.0)
+    assert "1 diverged" in md and "not yet scored" not in md

@@ -226,3 +226,23 @@ def test_nll_of_a_slightly_indefinite_covariance_is_finite_with_gradients():
     assert (
         torch.isfinite(nll) and torch.isfinite(cov.grad).all() and torch.isfinite(mean.grad).all()
     )
+
+
+def test_cholesky_with_jitter_scales_the_jitter_with_a_large_singular_covariance():
+    """A softmax output's covariance J S J^T is singular (its rows sum to zero); at a 1e6
+    scale float32 rounds that zero eigenvalue to about -0.1, far beyond 1000 * eps. The
+    jitter then rises to the rounding scale, and the factor matches float64's of the same
+    jittered matrix."""
+    from activeslam.vdp.losses import cholesky_with_jitter
+
+    g = torch.Generator().manual_seed(3)
+    p = torch.softmax(torch.randn(64, 3, generator=g, dtype=torch.float64), -1)
+    jac = torch.diag_embed(p) - p.unsqueeze(-1) * p.unsqueeze(-2)
+    logits_cov = 1e8 * torch.eye(3, dtype=torch.float64) * torch.rand(64, 1, 1, generator=g)
+    cov = (jac @ logits_cov @ jac.mT).float()
+    # the former rule's largest jitter, 1000 * eps, leaves these indefinite
+    assert int(torch.linalg.cholesky_ex(cov + 0.1 * torch.eye(3))[1].ne(0).sum()) > 0
+    chol = cholesky_with_jitter(cov, 1e-4)
+    rebuilt = chol.double() @ chol.double().mT
+    scale = cov.double().diagonal(dim1=-2, dim2=-1).amax(-1)[:, None, None]
+    assert float(((rebuilt - cov.double()).abs() / scale).max()) < 1e-4

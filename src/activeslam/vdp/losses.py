@@ -41,21 +41,26 @@ JITTER_TRIES = 4
 
 def cholesky_with_jitter(a: Tensor, eps: float) -> Tensor:
     """Lower Cholesky factor of ``a + eps I`` (batched). A batch element that float
-    rounding leaves not positive definite gets its jitter raised tenfold, up to
-    ``10**(JITTER_TRIES - 1) * eps``, as GPyTorch's ``psd_safe_cholesky`` does; an element
-    still not positive definite then raises :class:`torch.linalg.LinAlgError`. Elements
-    that factor at ``eps`` are exactly ``cholesky(a + eps I)``."""
+    rounding leaves not positive definite gets its jitter raised tenfold, as GPyTorch's
+    ``psd_safe_cholesky`` does, and at least to ten times its rounding scale
+    n * machine-eps * max_i a_ii (a singular 1e6-scale covariance, such as a softmax
+    output's whose rows sum to zero, rounds to eigenvalues of -0.1 in float32), for up to
+    ``JITTER_TRIES`` tries; an element still not positive definite then raises
+    :class:`torch.linalg.LinAlgError`. Elements that factor at ``eps`` are exactly
+    ``cholesky(a + eps I)``."""
     eye = torch.eye(a.shape[-1], dtype=a.dtype, device=a.device)
     jitter = torch.full(a.shape[:-2], float(eps), dtype=a.dtype, device=a.device)
+    rounding = a.shape[-1] * torch.finfo(a.dtype).eps * a.detach().diagonal(dim1=-2, dim2=-1)
+    floor = 10.0 * rounding.abs().amax(-1)
     for _ in range(JITTER_TRIES):
         chol, info = torch.linalg.cholesky_ex(a + jitter[..., None, None] * eye)
         bad = info != 0
         if not bool(bad.any()):
             return chol
-        jitter = torch.where(bad, jitter * 10.0, jitter)
+        jitter = torch.where(bad, torch.maximum(jitter * 10.0, floor), jitter)
     raise torch.linalg.LinAlgError(
         f"cholesky_with_jitter: {int(bad.sum())} matrices not positive definite even with "
-        f"jitter {10 ** (JITTER_TRIES - 1) * eps:g}"
+        f"jitter {float(jitter[bad].max()):g}"
     )
 
 

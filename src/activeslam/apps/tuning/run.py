@@ -58,8 +58,17 @@ def trial_rows(out: Path, spec: TuneSpec, objective: str) -> list[dict]:
         reached = [b for b in spec.budgets if str(b) in evals]
         row["steps"] = max(reached, default=0)
         row["final_return"] = evals[str(row["steps"])] if reached else math.nan
+        row |= _status(d, bool(reached))
         rows.append(row)
     return sorted(rows, key=lambda r: (-r["steps"], -_finite(r["final_return"])))
+
+
+def _status(d: Path, scored: bool) -> dict:
+    """``status`` (diverged / scored / unscored) and ``diverged_at`` (its log's last step)."""
+    if (d / "diverged.json").is_file():
+        return {"status": "diverged",
+                "diverged_at": json.loads((d / "diverged.json").read_text())["steps"]}  # fmt: skip
+    return {"status": "scored" if scored else "unscored", "diverged_at": math.nan}
 
 
 def _finite(x: float) -> float:

@@ -52,8 +52,11 @@ def _table(rows: list[dict], columns: list[str]) -> list[str]:
 
 def _verdict(objective: str, rows: list[dict], spec: TuneSpec, forward: float) -> str:
     done = [r for r in rows if r["steps"] == spec.max_steps and math.isfinite(r["final_return"])]
-    unscored = sum(1 for r in rows if r["steps"] == 0)
+    diverged = sum(1 for r in rows if r.get("status") == "diverged")
+    unscored = sum(1 for r in rows if r["steps"] == 0 and r.get("status") != "diverged")
     state = f"{len(rows)} of {spec.trials} trials started, {len(done)} at {spec.max_steps} steps"
+    if diverged:
+        state += f", {diverged} diverged"
     if unscored:
         state += f", {unscored} not yet scored (running, pending or failed)"
     if not done:

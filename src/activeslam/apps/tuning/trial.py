@@ -5,6 +5,11 @@ The trial trains into ``OUT/<objective>/trials/<trial id>/train`` up to each bud
 evaluates the checkpoint greedily on the clean level (``evaluate``), stores the score in
 ``evals.json`` and reports ``{eval_return, steps}`` to the scheduler, which may stop it.
 A restored trial reports its stored scores again and goes on from its last checkpoint.
+
+A configuration whose training diverges (a NaN or infinite loss or weight, or a
+covariance no jitter makes positive definite) is a result, not a crash: the trial writes
+``diverged.json`` (the step its log reached and the error), reports no further score and
+ends; the tables list it as diverged.
 """
 
 from __future__ import annotations
@@ -19,6 +24,8 @@ from typing import Any
 import torch
 
 from activeslam.agents.config import TrainConfig
+from activeslam.agents.logger import read_rows
+from activeslam.agents.trainer import TrainingDivergedError
 from activeslam.apps.sweep.plan import train_config
 from activeslam.apps.sweep.trial import train_or_resume
 from activeslam.apps.tuning.spec import TuneSpec
@@ -64,6 +71,12 @@ def _score(checkpoint: Path, spec: TuneSpec) -> float:
     return float(evaluate(str(checkpoint), spec.eval_config()).levels[0].return_.mean)
 
 
+def _record_divergence(d: Path, exc: Exception) -> None:
+    rows = read_rows(d / "train" / "log.jsonl")
+    steps = int(rows[-1]["step"]) if rows else 0
+    _write_json(d / "diverged.json", {"steps": steps, "error": f"{type(exc).__name__}: {exc}"})
+
+
 def run_trial(config: dict[str, Any], setup: SearchSetup, trial_id: str,
               report: Callable[[dict], None]) -> None:  # fmt: skip
     """Train and score ``config`` rung by rung (see module docstring)."""
@@ -75,8 +88,14 @@ def run_trial(config: dict[str, Any], setup: SearchSetup, trial_id: str,
     evals = json.loads(evals_path.read_text()) if evals_path.is_file() else {}
     cfg = trial_config(setup.spec, config)
     for budget in setup.spec.budgets:
+        if (d / "diverged.json").is_file():
+            return
         if str(budget) not in evals:
-            train_or_resume(replace(cfg, steps=budget), d / "train")
+            try:
+                train_or_resume(replace(cfg, steps=budget), d / "train")
+            except (TrainingDivergedError, torch.linalg.LinAlgError) as exc:
+                _record_divergence(d, exc)
+                return
             evals[str(budget)] = _score(d / "train" / "checkpoint", setup.spec)
             _write_json(evals_path, evals)
         report({"eval_return": evals[str(budget)], "steps": budget})
