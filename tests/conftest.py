@@ -48,6 +48,16 @@ def _one_thread():
     torch.set_num_threads(threads)
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _sb3_logs_in_tmp(tmp_path_factory):
+    """SB3 writes an (empty) log folder per ``learn`` into the system temp dir unless
+    ``SB3_LOGDIR`` names one: keep them with pytest's other temporary files."""
+    mp = pytest.MonkeyPatch()
+    mp.setenv("SB3_LOGDIR", str(tmp_path_factory.mktemp("sb3_logs")))
+    yield
+    mp.undo()
+
+
 @pytest.fixture(scope="session")
 def frames() -> torch.Tensor:
     """(32, 1, 32, 32) depth frames [m] of 4 robots driving 8 steps in circuit2."""
