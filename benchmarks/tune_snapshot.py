@@ -3,8 +3,9 @@ scored so far, and each objective's verdict against forward-only driving.
 
 Writes ``tuning.csv`` and ``tuning.md`` into ``--dest`` (default ``docs/results``) from the
 trial directories under ``--search`` (their ``params.json`` and ``evals.json``), and each
-trial's two files under ``DEST/tuning/<objective>/<trial>/`` so that a fresh checkout keeps
-the scores. It only reads the search directory (and evaluates forward-only once, stored
+trial's files under ``DEST/tuning/<objective>/<trial>/`` (and a finished objective's
+``best.yaml`` under ``DEST/tuning/<objective>/``) so that a fresh checkout keeps the
+scores. It only reads the search directory (and evaluates forward-only once, stored
 in ``SEARCH/reference/forward.json``), so it may run while the search does.
 
     python benchmarks/tune_snapshot.py --spec objectives --search runs/tune
@@ -25,16 +26,20 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def copy_trials(search: Path, dest: Path) -> int:
-    """Copy each trial's ``params.json`` and ``evals.json``; the number of trials."""
+    """Copy each trial's ``params.json``, ``evals.json`` and ``diverged.json``, and each
+    finished objective's ``best.yaml``; the number of trials."""
     n = 0
     for params in sorted(search.glob("*/trials/*/params.json")):
         trial = params.parent
         target = dest / trial.parent.parent.name / trial.name
         target.mkdir(parents=True, exist_ok=True)
-        for name in ("params.json", "evals.json"):
+        for name in ("params.json", "evals.json", "diverged.json"):
             if (trial / name).is_file():
                 shutil.copy(trial / name, target / name)
         n += 1
+    for best in sorted(search.glob("*/best.yaml")):
+        (dest / best.parent.name).mkdir(parents=True, exist_ok=True)
+        shutil.copy(best, dest / best.parent.name / "best.yaml")
     return n
 
 

@@ -123,3 +123,25 @@ def test_a_diverging_trial_is_recorded_as_diverged_not_raised(tmp_path, monkeypa
     assert row["status"] == "diverged" and row["diverged_at"] == 4096 and row["steps"] == 0
     md = tuning_markdown({"thesis": [row]}, spec, forward=1000.0)
     assert "1 diverged" in md and "not yet scored" not in md
+
+
+def test_the_snapshot_keeps_scores_divergences_and_best_configs(tmp_path, benchmark_script):
+    search, dest = tmp_path / "search", tmp_path / "docs"
+    for trial, files in {"a": {"evals.json": {"25000": 900.0}},
+                         "b": {"diverged.json": {"steps": 512, "error": "x"}}}.items():  # fmt: skip
+        d = search / "thesis" / "trials" / trial
+        d.mkdir(parents=True)
+        (d / "params.json").write_text(json.dumps({"objective": "thesis", "a2c.kl_weight": 1e-3}))
+        for name, data in files.items():
+            (d / name).write_text(json.dumps(data))
+    (search / "thesis" / "best.yaml").write_text("objective: thesis\n")
+    (search / "reference").mkdir()
+    (search / "reference" / "forward.json").write_text('{"return_mean": 800.0}')
+    assert (
+        benchmark_script("tune_snapshot").main(["--search", str(search), "--dest", str(dest)]) == 0
+    )
+    assert (dest / "tuning" / "thesis" / "b" / "diverged.json").is_file()
+    assert (dest / "tuning" / "thesis" / "best.yaml").read_text() == "objective: thesis\n"
+    csv_rows = (dest / "tuning.csv").read_text().splitlines()
+    assert len(csv_rows) == 3 and "status" in csv_rows[0] and ",diverged," in csv_rows[2]
+    assert "1 diverged" in (dest / "tuning.md").read_text()
