@@ -174,6 +174,16 @@ def test_resume_with_a_larger_budget_extends_the_run(tmp_path):
     ]  # no lost/duplicated rows
 
 
+def test_a_budget_that_ended_mid_epoch_extends_to_the_new_budget(tmp_path):
+    """64 steps end epoch 1 after 16 of its 48 steps; extended to 160, the run trains
+    the 96 steps left in full epochs (the search's rungs of 25k steps end mid-epoch)."""
+    train(_cfg(steps=64), tmp_path / "x")
+    more = train(_cfg(steps=160), tmp_path / "x", resume=True)
+    assert more["steps"] == 160 and more["epochs"] == 4
+    epochs = [r["step"] for r in _rows(tmp_path / "x") if "epoch" in r]
+    assert epochs == [48, 64, 112, 160]
+
+
 @pytest.mark.parametrize("agent", ["bayes", "det"])
 def test_rollout_graph_trains_with_running_batch_norm(tmp_path, agent):
     """The running statistics change between the rollout's kept forward passes."""

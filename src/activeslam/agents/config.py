@@ -211,11 +211,6 @@ class TrainConfig:
         """Env steps of one epoch over all robots."""
         return self.epoch_steps * self.a2c.n_envs
 
-    @property
-    def n_epochs(self) -> int:
-        """Epochs needed to reach ``steps`` (the last may be cut short)."""
-        return -(-self.steps // self.steps_per_epoch)
-
 
 def preset(name: str, **overrides) -> TrainConfig:
     """A named preset: ``thesis`` (public code, the default) or ``thesis-text``."""

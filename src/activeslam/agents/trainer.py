@@ -276,7 +276,7 @@ class A2CTrainer:
             self.saved_step = self.steps_done
         elif force:
             _remove_run_files(self.out)
-        self.finished = self.epoch >= config.n_epochs
+        self.finished = self.steps_done >= config.steps
         """A resumed run that has already reached ``config.steps``: ``train`` changes nothing."""
         self.logger = None
         if not self.finished:
@@ -326,17 +326,21 @@ class A2CTrainer:
 
     # ---------------------------------------------------------------- helpers
     def _count_updates(self) -> int:
+        """Updates of the whole run: those done, plus those of the epochs still to run."""
         cfg = self.config
-        n = 0
-        for epoch in range(cfg.n_epochs):
-            steps = self._epoch_length(epoch)
-            n += -(-steps // cfg.a2c.n_steps)
+        n, done = self.updates_done, self.steps_done
+        while done < cfg.steps:
+            length = self._epoch_length(done)
+            n += -(-length // cfg.a2c.n_steps)
+            done += length * cfg.a2c.n_envs
         return max(n, 1)
 
-    def _epoch_length(self, epoch: int) -> int:
-        """Steps per robot in ``epoch`` (the last epoch may be shorter to meet ``steps``)."""
+    def _epoch_length(self, steps_done: int) -> int:
+        """Steps per robot of the epoch that starts at ``steps_done``: ``epoch_steps``, or
+        fewer to meet ``steps``. From the steps done, not the epoch index: a run extended
+        past a budget that ended mid-epoch goes on with full epochs."""
         cfg = self.config
-        left = cfg.steps - epoch * cfg.steps_per_epoch
+        left = cfg.steps - steps_done
         return max(0, min(cfg.epoch_steps, -(-left // cfg.a2c.n_envs)))
 
     def _actor_lr(self) -> float:
@@ -366,10 +370,11 @@ class A2CTrainer:
                             desc=f"train {cfg.agent}", dynamic_ncols=True)  # fmt: skip
         last_epoch_row: dict[str, Any] = {}
         try:
-            while self.epoch < cfg.n_epochs:
+            while self.steps_done < cfg.steps:
                 last_epoch_row = self._run_epoch(self.epoch, progress, clock)
                 self.epoch += 1
-                if self.epoch % cfg.checkpoint_every_epochs == 0 or self.epoch == cfg.n_epochs:
+                done = self.steps_done >= cfg.steps
+                if self.epoch % cfg.checkpoint_every_epochs == 0 or done:
                     self.save(self.out / CHECKPOINT_DIR)
             wall = time.perf_counter() - clock[0]
             metrics = self._final_metrics(last_epoch_row, wall, clock[1])
@@ -445,7 +450,7 @@ class A2CTrainer:
     def _run_epoch(self, epoch: int, progress, clock: tuple[float, int]) -> dict[str, Any]:
         """One thesis epoch: reset every robot, then rollouts and updates until its end."""
         a2c = self.config.a2c
-        length = self._epoch_length(epoch)
+        length = self._epoch_length(self.steps_done)
         world = self._set_epoch_world(epoch)
         self.rollout.reset(seed=epoch_seed(self.config.seed, epoch))
         stats = EpochStats(a2c.n_envs)
