@@ -1,9 +1,9 @@
 # A tiny sweep that runs end to end in a few minutes (CI runs it, kills it once and
-# resumes it): 2 methods x 2 training seeds x 2k training steps, 1 level x 2 epochs.
+# resumes it): 2 methods x 2 training seeds x 1024 training steps, 1 level x 2 epochs.
 methods: [det, bayes]
 seeds: 0-1
 train:
-  steps: 2000
+  steps: 1024
   world: circuit2
   config: shipped
   overrides: {epoch_steps: 250}
