@@ -145,3 +145,44 @@ def test_the_snapshot_keeps_scores_divergences_and_best_configs(tmp_path, benchm
     csv_rows = (dest / "tuning.csv").read_text().splitlines()
     assert len(csv_rows) == 3 and "status" in csv_rows[0] and ",diverged," in csv_rows[2]
     assert "1 diverged" in (dest / "tuning.md").read_text()
+
+
+def test_best_yaml_comes_only_from_a_trial_scored_at_the_full_budget(tmp_path):
+    from activeslam.apps.tuning.run import _write
+
+    rows = [{"objective": "thesis", "trial": "t0", "a2c.kl_weight": 1e-3, "steps": 25_000,
+             "final_return": 2000.0},
+            {"objective": "thesis", "trial": "t1", "a2c.kl_weight": 1e-5, "steps": 100_000,
+             "final_return": 1500.0}]  # fmt: skip
+    rows.sort(key=lambda r: -r["steps"])
+    _write(tmp_path, rows, 100_000)
+    best = yaml.safe_load((tmp_path / "best.yaml").read_text())
+    assert best["trial"] == "t1" and best["overrides"]["a2c"]["kl_weight"] == 1e-5
+    (tmp_path / "best.yaml").unlink()
+    _write(tmp_path, [r for r in rows if r["trial"] == "t0"], 100_000)
+    assert (tmp_path / "trials.csv").is_file() and not (tmp_path / "best.yaml").exists()
+
+
+def test_a_trial_that_diverged_after_a_rung_reports_that_rung_again(tmp_path, monkeypatch):
+    import activeslam.apps.tuning.trial as trial_mod
+    from activeslam.agents.trainer import TrainingDivergedError
+    from activeslam.apps.tuning.trial import SearchSetup, run_trial
+
+    spec = load_tune_spec("objectives")
+    first, second = spec.budgets[:2]
+
+    def train_once_then_diverge(cfg, out):
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "log.jsonl").write_text(f'{{"step": {cfg.steps}}}\n')
+        if cfg.steps > first:
+            raise TrainingDivergedError("train/nll is nan")
+
+    monkeypatch.setattr(trial_mod, "train_or_resume", train_once_then_diverge)
+    monkeypatch.setattr(trial_mod, "_score", lambda checkpoint, spec: 1234.0)
+    setup = SearchSetup(spec, tmp_path)
+    for _ in range(2):
+        reports = []
+        run_trial({"objective": "thesis"}, setup, "t0", reports.append)
+        assert reports == [{"eval_return": 1234.0, "steps": first}]
+    stored = json.loads((tmp_path / "thesis" / "trials" / "t0" / "diverged.json").read_text())
+    assert stored["steps"] == second

@@ -212,9 +212,12 @@ def test_cholesky_with_jitter_raises_the_jitter_only_where_needed():
     eye = torch.eye(3)
     assert torch.equal(chol[0], torch.linalg.cholesky(good + 1e-3 * eye))
     torch.testing.assert_close(chol[1], torch.linalg.cholesky(near + 1e-2 * eye))
-    with pytest.raises(torch.linalg.LinAlgError, match="1 matrices"):
+    largest = f"jitter {10.0 ** (JITTER_TRIES - 1) * 1e-3:g}$"  # the last one tried
+    with pytest.raises(torch.linalg.LinAlgError, match="1 matrices.*" + largest):
         far = q @ torch.diag(torch.tensor([1.0, 0.5, -(10.0 ** (JITTER_TRIES - 1))])) @ q.T
         cholesky_with_jitter(torch.stack([good, far]), 1e-3)
+    with pytest.raises(torch.linalg.LinAlgError, match="holds NaN or inf"):
+        cholesky_with_jitter(torch.stack([good, torch.full((3, 3), float("nan"))]), 1e-3)
 
 
 def test_nll_of_a_slightly_indefinite_covariance_is_finite_with_gradients():

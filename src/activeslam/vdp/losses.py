@@ -51,16 +51,18 @@ def cholesky_with_jitter(a: Tensor, eps: float) -> Tensor:
     eye = torch.eye(a.shape[-1], dtype=a.dtype, device=a.device)
     jitter = torch.full(a.shape[:-2], float(eps), dtype=a.dtype, device=a.device)
     rounding = a.shape[-1] * torch.finfo(a.dtype).eps * a.detach().diagonal(dim1=-2, dim2=-1)
-    floor = 10.0 * rounding.abs().amax(-1)
-    for _ in range(JITTER_TRIES):
+    floor = torch.nan_to_num(10.0 * rounding.abs().amax(-1), nan=0.0, posinf=0.0)
+    for attempt in range(JITTER_TRIES):
         chol, info = torch.linalg.cholesky_ex(a + jitter[..., None, None] * eye)
         bad = info != 0
         if not bool(bad.any()):
             return chol
-        jitter = torch.where(bad, torch.maximum(jitter * 10.0, floor), jitter)
+        if attempt < JITTER_TRIES - 1:
+            jitter = torch.where(bad, torch.maximum(jitter * 10.0, floor), jitter)
+    finite = "" if bool(torch.isfinite(a).all()) else " (the input holds NaN or inf)"
     raise torch.linalg.LinAlgError(
         f"cholesky_with_jitter: {int(bad.sum())} matrices not positive definite even with "
-        f"jitter {float(jitter[bad].max()):g}"
+        f"jitter {float(jitter[bad].max()):g}{finite}"
     )
 
 

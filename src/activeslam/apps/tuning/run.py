@@ -75,14 +75,18 @@ def _finite(x: float) -> float:
     return x if math.isfinite(x) else -math.inf
 
 
-def _write(out: Path, rows: list[dict]) -> None:
+def _write(out: Path, rows: list[dict], max_steps: int) -> None:
+    """``trials.csv``, and ``best.yaml`` if a trial scored at ``max_steps``."""
     if not rows:
         return
     with open(out / "trials.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]), lineterminator="\n")
         w.writeheader()
         w.writerows(rows)
-    best = rows[0]
+    done = [r for r in rows if r["steps"] == max_steps and math.isfinite(r["final_return"])]
+    if not done:
+        return
+    best = done[0]  # rows come best first among the full-budget trials
     params = {k: v for k, v in best.items() if "." in k}
     (out / "best.yaml").write_text(yaml.safe_dump({
         "objective": best["objective"], "trial": best["trial"], "steps": best["steps"],
@@ -107,6 +111,6 @@ def run_tune(spec: str | Path, out: str | Path, *, cpus: int | None = None,
         for objective in parsed.objectives:
             _search(parsed, objective, setup, cpus=cpus, address=address, verbose=verbose)
             tables[objective] = trial_rows(root, parsed, objective)
-            _write(root / objective, tables[objective])
+            _write(root / objective, tables[objective], parsed.max_steps)
         write_tuning_tables(root, parsed, tables, forward_reference(parsed, root))
     return tables

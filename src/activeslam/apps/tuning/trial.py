@@ -88,9 +88,9 @@ def run_trial(config: dict[str, Any], setup: SearchSetup, trial_id: str,
     evals = json.loads(evals_path.read_text()) if evals_path.is_file() else {}
     cfg = trial_config(setup.spec, config)
     for budget in setup.spec.budgets:
-        if (d / "diverged.json").is_file():
-            return
         if str(budget) not in evals:
+            if (d / "diverged.json").is_file():
+                return
             try:
                 train_or_resume(replace(cfg, steps=budget), d / "train")
             except (TrainingDivergedError, torch.linalg.LinAlgError) as exc:
