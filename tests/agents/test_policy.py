@@ -108,6 +108,29 @@ def test_code_objective_matches_formula():
     assert float(code3.loss.detach()) == pytest.approx(float(expect_c3.detach()), rel=1e-5)
 
 
+def test_thesis_inside_loses_its_kl_under_normalised_advantages():
+    """mean_t(A_t (NLL_t + w KL)) = mean_t(A_t NLL_t) + w KL mean_t(A_t): with advantages
+    normalised to zero mean over the valid steps (``normalize_advantages``) the KL's weight
+    is zero, so ``thesis-inside`` then trains with no prior at all; ``thesis`` keeps it."""
+    torch.manual_seed(1)
+    actor = Actor("bayes")
+    actor.train()
+    pred = actor(torch.rand(6, 1, 32, 32) * 3)
+    a = torch.tensor([0, 1, 2, 0, 1, 2])
+    mask = torch.tensor([1.0, 1, 1, 1, 0, 1])
+    adv = torch.tensor([1.0, -2.0, 0.5, 3.0, 7.0, -1.0])
+    m = mask.bool()
+    adv = (adv - adv[m].mean()) / adv[m].std()  # the trainer's normalisation
+    kl = actor.kl()
+    for objective, kl_coefficient in (("thesis-inside", 0.0), ("thesis", 1e-3)):
+        loss = actor_loss(actor, pred, a, adv, mask, objective=objective, kl_weight=1e-3).loss
+        g_loss, g_kl = _grads(loss, [actor.net[0].rho]) + _grads(kl, [actor.net[0].rho])
+        # rho's gradient = the NLL's part (the same for both) + coefficient * dKL/drho
+        no_kl = actor_loss(actor, pred, a, adv, mask, objective="thesis", kl_weight=0.0).loss
+        (g_nll,) = _grads(no_kl, [actor.net[0].rho])
+        torch.testing.assert_close(g_loss, g_nll + kl_coefficient * g_kl, atol=1e-6, rtol=1e-4)
+
+
 def _grads(loss, params):
     return torch.autograd.grad(loss, params, retain_graph=True, allow_unused=True)
 

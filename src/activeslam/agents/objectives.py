@@ -11,7 +11,8 @@ probabilities, ``a_t`` the taken action, ``A_t`` the advantage (no gradient) and
   eq 3.3 weights the ELBO by the advantage and does not say where the KL goes);
 - ``thesis-inside``: eq 3.3 read with the KL inside the weighting,
   ``mean_t(A_t (NLL_t + w KL))``: the whole ELBO weighted by the advantage, so the KL's
-  pull follows the sign and size of the mean advantage;
+  pull follows the sign and size of the mean advantage (with ``normalize_advantages``
+  that mean is zero and the KL drops out);
 - ``split`` (beyond the thesis): the ``code`` objective with the NLL's gradient kept to
   the weight *variances* (``rho``): the weight means learn from the policy gradient and
   the KL alone, the variances from ``0.5 (NLL + w KL)``. Why: on-policy, with
