@@ -100,6 +100,11 @@ def test_cli_evaluate(tiny_checkpoints, tmp_path, capsys):
     assert "fgsm:0.05" in capsys.readouterr().out
     assert main(["evaluate", "--checkpoint", str(tmp_path), "--out", str(out)]) == 2
     assert main([*argv[:5], "--levels", "a,b", "--out", str(out)]) == 2
+    fast = tmp_path / "fast"
+    assert main([*argv[:-1], str(fast), "--no-variance"]) == 0
+    assert json.loads((fast / "metrics.json").read_text())["levels"][0]["variance"] == 0
+    refused = [*argv[:-1], str(tmp_path / "no"), "--no-variance", "--mode", "thompson"]
+    assert main(refused) == 2 and "needs variance: true" in capsys.readouterr().err
 
 
 def test_signal_aurocs(tiny_checkpoints):
@@ -138,3 +143,36 @@ def test_every_acting_mode_evaluates_and_the_variance_modes_are_seeded(tiny_chec
     assert len(returns(mode="risk-averse", risk=2.0)) == len(greedy)
     with pytest.raises(ConfigError, match="risk"):
         EvalConfig(mode="risk-averse", risk=-1.0)
+
+
+@pytest.mark.parametrize("noise", ["none", "fgsm"])
+def test_the_mean_path_alone_gives_the_same_epochs(shared_data, noise):
+    """variance=False (the search's scoring) drives the robots exactly as the full VDP
+    pass does, on the shipped Bayes network over 100-step epochs; only the variances are
+    gone. FGSM's attack still differentiates the full network."""
+    ck = "src/activeslam/models/bayes"
+    base = dict(epochs=2, epoch_steps=100, robots=2, seed=3, noise=noise, levels=(0.05,),
+                include_clean=False)  # fmt: skip
+    full = evaluate(ck, EvalConfig(**base)).levels[-1]
+    mean = evaluate(ck, EvalConfig(**base, variance=False)).levels[-1]
+    assert full.variance > 0 and mean.variance == 0
+    assert mean.return_ == full.return_ and mean.collisions == full.collisions
+    assert mean.coverage == full.coverage
+
+
+def test_variance_false_is_refused_where_sigma_is_read():
+    for bad in (dict(mode="thompson"), dict(mode="override"), dict(noise="stealth")):
+        with pytest.raises(ConfigError, match="needs variance: true"):
+            EvalConfig(variance=False, **bad)
+
+
+def test_the_default_variance_stays_out_of_the_level_key():
+    """Levels cached before the ``variance`` field existed keep their keys."""
+    from activeslam.apps.evaluation.level_cache import level_key
+
+    keep = level_key("forward", EvalConfig(), "none", 0.0, None)["config"]
+    assert "variance" not in keep
+    assert (
+        level_key("forward", EvalConfig(variance=False), "none", 0.0, None)["config"]["variance"]
+        is False
+    )

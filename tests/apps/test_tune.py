@@ -17,6 +17,8 @@ def test_the_builtin_search_covers_the_issues_space():
     spec = load_tune_spec("objectives")
     assert set(spec.objectives) == {"thesis", "thesis-inside", "code"} and spec.trials >= 24
     assert spec.max_steps >= 100_000 and spec.budgets[-1] == spec.max_steps
+    scoring = spec.eval_config()
+    assert scoring.mode == "greedy" and scoring.noise == "none" and not scoring.variance
     assert {"a2c.nll_weight", "a2c.kl_weight", "network.rho_init", "a2c.nll_eps",
             "a2c.adam_lr", "a2c.normalize_advantages"} <= set(spec.space)  # fmt: skip
 

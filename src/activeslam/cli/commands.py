@@ -108,9 +108,11 @@ def evaluate(args: argparse.Namespace) -> int:
         risk=args.risk,
         threshold=args.threshold, clip_min=0.0 if args.clip else None,
         include_clean=not args.no_clean, pgd_steps=args.pgd_steps, world=args.world,
-        protocol=args.protocol,
+        protocol=args.protocol, variance=not args.no_variance,
     )  # fmt: skip
     monitor = _monitor_option(args)
+    if monitor is not None and args.no_variance:
+        raise ConfigError("--monitor needs the warning signals, which --no-variance drops")
     if args.record:
         from activeslam.ros.record import check_path
 

@@ -196,6 +196,11 @@ def _add_evaluate(sub) -> None:
     )  # fmt: skip
     ev.add_argument("--clip", action="store_true", help="clip perturbed depth at 0 m")
     ev.add_argument("--no-clean", action="store_true", help="skip the clean reference level")
+    ev.add_argument(
+        "--no-variance", action="store_true",
+        help="the actor's mean path alone: no covariance or warning signals, the same greedy "
+        "actions, about half the cost of a Bayes agent's full pass",
+    )  # fmt: skip
     ev.add_argument("--pgd-steps", type=positive_int, default=10)
     ev.add_argument("--world", default=None, help="default: the checkpoint's world")
     add_model_path(ev)

@@ -15,6 +15,8 @@ __all__ = ["EVAL_MODES", "EvalConfig", "eval_seed", "level_label"]
 
 EVAL_MODES = ("greedy", "override", "thompson", "risk-averse", "sample")
 """Acting modes of an evaluation (:data:`activeslam.agents.policy.MODES`)."""
+SIGMA_MODES = ("override", "thompson", "risk-averse")
+"""The acting modes that read the covariance."""
 
 
 @dataclass(frozen=True)
@@ -59,6 +61,11 @@ class EvalConfig:
     """Extra env keyword arguments (``activeslam.envs.EnvConfig``)."""
     threads: int = 1
     """torch threads per process (also in workers, so serial == parallel)."""
+    variance: bool = True
+    """False: the actor runs its mean path alone (no covariance, no warning signals; the
+    records' variances are 0). Greedy and sampled actions are then the same, bit for bit
+    (the VDP mean path never reads a variance), at a fraction of a Bayes actor's cost; the
+    modes and the attack that read Sigma (override, thompson, risk-averse, stealth) need it."""
     protocol: str = "v2"
     """``v2`` (epochs from seeded random reachable poses, noisy actuation, respawn after a
     crash) or ``thesis`` (every epoch from spawn 0, Tables 4.1/4.2); see
@@ -79,6 +86,9 @@ class EvalConfig:
             raise ConfigError("epochs, epoch_steps and robots must be >= 1")
         if self.protocol not in PROTOCOLS:
             raise ConfigError(f"protocol {self.protocol!r}: expected one of {list(PROTOCOLS)}")
+        if not self.variance and (self.mode in SIGMA_MODES or self.noise == "stealth"):
+            what = f"mode {self.mode!r}" if self.mode in SIGMA_MODES else "noise 'stealth'"
+            raise ConfigError(f"variance: {what} reads the covariance, so it needs variance: true")
 
     @property
     def level_list(self) -> tuple[float, ...]:

@@ -94,7 +94,8 @@ def level_policy(checkpoint, cfg: EvalConfig, noise: str, level: float, threshol
     pert = make_perturbation(noise, level, clip_min=cfg.clip_min, **options)
     # every signal, sigma_hat (the non-learned bar) included, of the frame the actor sees
     policy = ActorPolicy(actor, cfg.mode, threshold=OVERRIDE_THRESHOLD if tau is None else tau,
-                         risk=cfg.risk, signals=SIGNALS)  # fmt: skip
+                         risk=cfg.risk, variance=cfg.variance,
+                         signals=SIGNALS if cfg.variance else ())  # fmt: skip
     return actor.kind, cfg.mode, tau, PerturbedPolicy(policy, pert)
 
 

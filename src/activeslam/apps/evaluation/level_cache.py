@@ -71,6 +71,7 @@ def level_key(checkpoint, cfg, noise: str, level: float, threshold: float | None
     """Everything a level's numbers depend on (JSON-able)."""
     skip = _LISTING_FIELDS + (_PERTURBATION_FIELDS if noise == "none" else ())
     skip += tuple(f for f, mode in _MODE_FIELDS.items() if cfg.mode != mode)
+    skip += ("variance",) if cfg.variance else ()  # the default: keys from before it match
     config = {k: v for k, v in asdict(cfg).items() if k not in skip}
     digest = _checkpoint_digest(checkpoint)
     return {

@@ -79,13 +79,14 @@ class TuneSpec:
 
     def eval_config(self):
         """The clean greedy :class:`~activeslam.apps.evaluation.EvalConfig` that scores a
-        trial (and the forward-only reference)."""
+        trial (and the forward-only reference): on the actor's mean path alone
+        (``variance=False``), which acts exactly as the full pass does at half the cost."""
         from activeslam.apps.evaluation import EvalConfig
 
         e = self.evaluate
         return EvalConfig(noise="none", epochs=e.epochs, epoch_steps=e.epoch_steps,
                           robots=e.robots, seed=e.seed, protocol=e.protocol,
-                          world=self.train.world)  # fmt: skip
+                          world=self.train.world, variance=False)  # fmt: skip
 
     @property
     def budgets(self) -> tuple[int, ...]:
