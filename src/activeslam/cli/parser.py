@@ -154,6 +154,28 @@ def _add_train_and_evaluate(sub, world_help: str) -> None:
     _add_evaluate(sub)
 
 
+def _add_acting_options(ev) -> None:
+    """How ``evaluate``'s actor acts: its mode, the modes' parameters, and whether it
+    propagates the covariance at all."""
+    ev.add_argument(
+        "--mode",
+        choices=["greedy", "override", "thompson", "risk-averse", "sample"],
+        default="greedy",
+        help="acting mode (docs/agents.md, 'Acting modes')",
+    )
+    ev.add_argument("--risk", type=float, default=1.0, help="risk-averse mode's k (default 1)")
+    ev.add_argument(
+        "--threshold", default=OVERRIDE_THRESHOLD, type=threshold_value,
+        help=f"override threshold: a number (thesis {OVERRIDE_THRESHOLD}) or 'calibrated' "
+        "(the monitor's)",
+    )  # fmt: skip
+    ev.add_argument(
+        "--no-variance", action="store_true",
+        help="the actor's mean path alone: no covariance or warning signals, the same greedy "
+        "actions, about half the cost of a Bayes agent's full pass",
+    )  # fmt: skip
+
+
 def _add_evaluate(sub) -> None:
     ev = sub.add_parser("evaluate", help="robustness sweep of a checkpoint under noise or attacks")
     ev.add_argument(
@@ -178,29 +200,13 @@ def _add_evaluate(sub) -> None:
     )
     ev.add_argument("--seed", type=seed_int, default=0)
     ev.add_argument(
-        "--mode",
-        choices=["greedy", "override", "thompson", "risk-averse", "sample"],
-        default="greedy",
-        help="acting mode (docs/agents.md, 'Acting modes')",
-    )
-    ev.add_argument("--risk", type=float, default=1.0, help="risk-averse mode's k (default 1)")
-    ev.add_argument(
         "--protocol", choices=["v2", "thesis"], default="v2",
         help="v2 (default): epochs from seeded random reachable poses, noisy actuation; "
         "thesis: every epoch from spawn 0 (Tables 4.1/4.2)",
     )  # fmt: skip
-    ev.add_argument(
-        "--threshold", default=OVERRIDE_THRESHOLD, type=threshold_value,
-        help=f"override threshold: a number (thesis {OVERRIDE_THRESHOLD}) or 'calibrated' "
-        "(the monitor's)",
-    )  # fmt: skip
+    _add_acting_options(ev)
     ev.add_argument("--clip", action="store_true", help="clip perturbed depth at 0 m")
     ev.add_argument("--no-clean", action="store_true", help="skip the clean reference level")
-    ev.add_argument(
-        "--no-variance", action="store_true",
-        help="the actor's mean path alone: no covariance or warning signals, the same greedy "
-        "actions, about half the cost of a Bayes agent's full pass",
-    )  # fmt: skip
     ev.add_argument("--pgd-steps", type=positive_int, default=10)
     ev.add_argument("--world", default=None, help="default: the checkpoint's world")
     add_model_path(ev)
