@@ -7,7 +7,10 @@ runs finished so far, and for every
 finished run its ``metrics.json`` and ``epochs.json`` under ``runs/`` (the per-frame
 arrays stay in the sweep directory). Copying ``DEST/runs/`` back into ``SWEEP/runs/``
 lets a fresh checkout's sweep skip those runs (it skips a run whose ``metrics.json``
-exists). It only reads the sweep directory, so it may run while the sweep does.
+exists). Every network the sweep trained to its full budget is exported to the package's
+zoo (``models/zoo/<method>/seed<k>``, as ``benchmarks/zoo.py`` does), where a fresh
+checkout's sweep finds it instead of training it again. It only reads the sweep
+directory, so it may run while the sweep does.
 
     python benchmarks/study_snapshot.py --spec study --sweep runs/study
 """
@@ -25,6 +28,8 @@ from activeslam.apps.sweep.tables import write_tables
 from activeslam.report.across_networks import headline_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from zoo import export_run  # noqa: E402
 
 
 def copy_records(sweep: Path, dest: Path) -> int:
@@ -37,6 +42,19 @@ def copy_records(sweep: Path, dest: Path) -> int:
             shutil.copy(metrics.parent / name, target / name)
         n += 1
     return n
+
+
+def export_trained(plan, spec: str, sweep: Path) -> list[str]:
+    """Export each network the sweep trained to its full budget to the zoo (once)."""
+    command = f"activeslam sweep {spec} --out {sweep}"
+    out = []
+    for net, _ in plan:
+        if net.train is None:
+            continue
+        run = Path(net.checkpoint).parent
+        if export_run(net.method, net.seed, run, net.train.steps, command) is not None:
+            out.append(net.name)
+    return out
 
 
 def main() -> int:
@@ -52,13 +70,14 @@ def main() -> int:
     tables = write_tables(sweep, plan, spec.method_pairs, dest=dest)
     (dest / "networks.csv").replace(args.networks_csv)
     runs = copy_records(sweep, dest)
+    exported = export_trained(plan, args.spec, sweep)
     nets = sorted({r["network"] for r in tables["networks"]})
     title = f"Sweep {args.spec} (snapshot: {len(nets)} of {len(plan)} networks with results)"
     (dest / "summary.md").write_text(
         headline_markdown(tables["summary"], tables["differences"], title) + "\n"
     )
     print(json.dumps({"networks_with_results": nets, "finished_runs": runs,
-                      "rows": len(tables["networks"]), "dest": str(dest)}))  # fmt: skip
+                      "rows": len(tables["networks"]), "exported": exported, "dest": str(dest)}))  # fmt: skip
     return 0
 
 

@@ -40,8 +40,9 @@ def _commit() -> str | None:
     return out.stdout.strip() or None
 
 
-def export(method: str, seed: int, run: Path, steps: int) -> Path | None:
-    """Export a finished run to the zoo (once)."""
+def export_run(method: str, seed: int, run: Path, steps: int, command: str) -> Path | None:
+    """Export a run finished at ``steps`` to ``models/zoo/<method>/seed<seed>`` (once),
+    without optimiser state, with its learning curve and ``command`` as provenance."""
     from activeslam.agents.checkpoint import export_policy
 
     metrics = run / "metrics.json"
@@ -51,13 +52,17 @@ def export(method: str, seed: int, run: Path, steps: int) -> Path | None:
     m = json.loads(metrics.read_text())
     if m.get("steps", 0) < steps:
         return None
-    command = " ".join(_command(method, seed, Path(f"runs/zoo/{method}/seed{seed}"), steps))
-    command = command.replace(f"{ROOT}/", "")
-    provenance = {"command": command, "seed": seed, "steps": m["steps"],
+    provenance = {"command": command.replace(f"{ROOT}/", ""), "seed": seed, "steps": m["steps"],
                   "commit_at_export": _commit(), "final_epoch": m.get("final_epoch")}  # fmt: skip
     export_policy(run / "checkpoint", dest, provenance)
     shutil.copy(run / "epochs.csv", dest / "epochs.csv")
     return dest
+
+
+def export(method: str, seed: int, run: Path, steps: int) -> Path | None:
+    """Export a finished run of this script to the zoo (once)."""
+    command = " ".join(_command(method, seed, Path(f"runs/zoo/{method}/seed{seed}"), steps))
+    return export_run(method, seed, run, steps, command)
 
 
 def main() -> int:

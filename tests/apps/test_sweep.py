@@ -15,6 +15,8 @@ from activeslam.errors import ConfigError
 from activeslam.report.across_networks import headline_markdown
 from activeslam.robustness.networks import method_difference, paired_difference
 
+SPECS = Path(__file__).resolve().parents[2] / "src/activeslam/apps/sweep/specs"
+
 
 def _spec(tmp_path: Path, text: str) -> Path:
     p = tmp_path / "spec.yaml"
@@ -41,14 +43,20 @@ def test_study_reuses_the_zoo_networks_trained_with_the_shipped_config(tmp_path)
             assert net.train is None, f"{net.name} would be retrained: its config differs"
             assert Path(net.checkpoint) == zoo / method / f"seed{seed}"
     assert nets["det-original"].method == "det-original"
+    tuned = yaml.safe_load((SPECS / "tuned/thesis.yaml").read_text())["overrides"]
+    thesis = nets["bayes-thesis-seed0"].train  # the thesis objective's tuned config
+    assert thesis.agent == "bayes" and thesis.steps == 300000
+    assert thesis.a2c.objective == "thesis" and thesis.a2c.nll_weight == tuned["a2c"]["nll_weight"]
+    assert thesis.network.rho_init == tuned["network"]["rho_init"]
 
 
 def test_trials_go_round_robin_over_methods(tmp_path):
     plan = interleaved(plan_sweep(load_spec("study"), tmp_path))
     names = [net.name for net, _ in plan]
-    assert names[:6] == [
+    assert names[:7] == [
         "det-seed0",
         "bayes-seed0",
+        "bayes-thesis-seed0",
         "det-original",
         "bayes-original",
         "det-seed1",

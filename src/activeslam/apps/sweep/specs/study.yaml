@@ -3,9 +3,13 @@
 # plus the original shipped pair (models/original: DET seed 0, Bayes the best of seeds
 # 0-2, shipped until the median networks replaced them), each through every thesis level
 # of Gaussian noise and FGSM and the clean level, 16 robot-epochs of 1500 steps per level
-# and network.
-methods: [det, bayes]
+# and network. `bayes-thesis` (issue 18) is the Bayes agent trained with the `thesis`
+# objective's best configuration of `activeslam tune objectives` (specs/tuned/thesis.yaml):
+# the shipped config plus those overrides.
+methods: [det, bayes, bayes-thesis]
 seeds: 0-4
+variants:
+  bayes-thesis: {agent: bayes, overrides: tuned/thesis.yaml}
 networks:
   det-original: builtin:original/det
   bayes-original: builtin:original/bayes
