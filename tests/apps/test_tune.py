@@ -188,3 +188,28 @@ def test_a_trial_that_diverged_after_a_rung_reports_that_rung_again(tmp_path, mo
         assert reports == [{"eval_return": 1234.0, "steps": first}]
     stored = json.loads((tmp_path / "thesis" / "trials" / "t0" / "diverged.json").read_text())
     assert stored["steps"] == second
+
+
+def test_objectives_limit_the_search_and_the_tables_keep_every_recorded_one(tmp_path, monkeypatch):
+    """``--objectives code``: only code is searched; thesis's trials already in OUT (a
+    search restored from its committed records) still enter the tables."""
+    import activeslam.apps.tuning.run as run_mod
+    from activeslam.errors import ConfigError
+
+    searched = []
+    monkeypatch.setattr(
+        run_mod, "_search", lambda spec, objective, *a, **k: searched.append(objective)
+    )
+    d = tmp_path / "thesis" / "trials" / "t0"
+    d.mkdir(parents=True)
+    (d / "params.json").write_text(json.dumps({"objective": "thesis", "a2c.kl_weight": 1e-3}))
+    (d / "evals.json").write_text(json.dumps({"25000": 900.0, "100000": 1300.0}))
+    (tmp_path / "reference").mkdir()
+    (tmp_path / "reference" / "forward.json").write_text('{"return_mean": 800.0}')
+    tables = run_mod.run_tune("objectives", tmp_path, objectives=["code"])
+    assert searched == ["code"]
+    assert [r["trial"] for r in tables["thesis"]] == ["t0"] and tables["code"] == []
+    assert yaml.safe_load((tmp_path / "thesis" / "best.yaml").read_text())["trial"] == "t0"
+    assert "`thesis` learns with these settings" in (tmp_path / "tuning.md").read_text()
+    with pytest.raises(ConfigError, match=r"--objectives: unknown \['cod'\]"):
+        run_mod.run_tune("objectives", tmp_path, objectives=["cod"])

@@ -196,14 +196,15 @@ def demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _ray_job(run, args: argparse.Namespace, name: str):
-    """Run a Ray-layer job (sweep, tune) with the flags of ``_add_ray_job``; None if a
-    trial failed (printed: not the user's input, so exit 1, not 2)."""
+def _ray_job(run, args: argparse.Namespace, name: str, **options):
+    """Run a Ray-layer job (sweep, tune) with the flags of ``_add_ray_job`` and the job's
+    own ``options``; None if a trial failed (printed: not the user's input, so exit 1, not 2)."""
     from activeslam.apps.sweep.ray_runner import SweepError
 
     try:
         return run(args.spec, args.out, cpus=args.cpus, address=args.address,
-                   verbose=0 if args.quiet else 1, trial_initializer=tune_allocator)  # fmt: skip
+                   verbose=0 if args.quiet else 1, trial_initializer=tune_allocator,
+                   **options)  # fmt: skip
     except SweepError as exc:
         print(f"activeslam: {name} failed: {exc}", file=sys.stderr)
         return None
@@ -237,7 +238,8 @@ def export(args: argparse.Namespace) -> int:
 def tune(args: argparse.Namespace) -> int:
     from activeslam.apps.tuning import run_tune
 
-    tables = _ray_job(run_tune, args, "tune")
+    only = args.objectives.split(",") if args.objectives else None
+    tables = _ray_job(run_tune, args, "tune", objectives=only)
     if tables is None:
         return 1
     for objective, rows in tables.items():

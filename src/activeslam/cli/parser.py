@@ -288,6 +288,9 @@ def _add_tune(sub) -> None:
         "behind; write OUT/<objective>/trials.csv and best.yaml.",
     )  # fmt: skip
     _add_ray_job(tu, "search", "apps/tuning/specs")
+    tu.add_argument("--objectives", metavar="NAMES", help="comma-separated: search only these "
+                    "of the spec's objectives; the others' trials already in OUT still enter "
+                    "the tables")  # fmt: skip
     tu.set_defaults(func=commands.tune)
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import yaml
@@ -16,6 +16,7 @@ from activeslam.apps.tuning.spec import TuneSpec, load_tune_spec
 from activeslam.apps.tuning.tables import forward_reference, write_tuning_tables
 from activeslam.apps.tuning.trial import SearchSetup, nested, search_trial
 from activeslam.config import to_dict
+from activeslam.errors import ConfigError
 from activeslam.rundir import RunLock
 
 __all__ = ["run_tune", "trial_rows"]
@@ -95,21 +96,35 @@ def _write(out: Path, rows: list[dict], max_steps: int) -> None:
     }, sort_keys=False))  # fmt: skip
 
 
+def _selected(spec: TuneSpec, objectives: Sequence[str] | None) -> tuple[str, ...]:
+    """The objectives to search: ``objectives`` (checked against the spec's), or all."""
+    if objectives is None:
+        return spec.objectives
+    bad = [o for o in objectives if o not in spec.objectives]
+    if bad or not objectives:
+        raise ConfigError(f"--objectives: unknown {bad}; the spec's: {list(spec.objectives)}")
+    return tuple(objectives)
+
+
 def run_tune(spec: str | Path, out: str | Path, *, cpus: int | None = None,
              address: str | None = None, verbose: int = 1,
-             trial_initializer: Callable[[], None] | None = None) -> dict[str, list[dict]]:  # fmt: skip
-    """Run (or resume) every objective's search; write ``OUT/<objective>/trials.csv`` (all
-    trials) and ``best.yaml`` (the best trial that reached the full budget, as training
-    overrides), then ``OUT/tuning.csv`` and ``OUT/tuning.md`` (every objective, with its
-    verdict against forward-only driving). Returns the rows by objective."""
+             trial_initializer: Callable[[], None] | None = None,
+             objectives: Sequence[str] | None = None) -> dict[str, list[dict]]:  # fmt: skip
+    """Run (or resume) the search of every objective (or of ``objectives``, a subset of the
+    spec's); write ``OUT/<objective>/trials.csv`` (all trials) and ``best.yaml`` (the best
+    trial that reached the full budget, as training overrides), then ``OUT/tuning.csv`` and
+    ``OUT/tuning.md`` (every objective with trials in OUT, with its verdict against
+    forward-only driving). Returns the rows by objective."""
     parsed = load_tune_spec(spec)
+    searched = _selected(parsed, objectives)
     with RunLock(out, "tune") as locked:
         root = locked.resolve()
         (root / "spec.yaml").write_text(yaml.safe_dump(to_dict(parsed), sort_keys=False))
         setup = SearchSetup(parsed, root, trial_initializer)
         tables = {}
         for objective in parsed.objectives:
-            _search(parsed, objective, setup, cpus=cpus, address=address, verbose=verbose)
+            if objective in searched:
+                _search(parsed, objective, setup, cpus=cpus, address=address, verbose=verbose)
             tables[objective] = trial_rows(root, parsed, objective)
             _write(root / objective, tables[objective], parsed.max_steps)
         write_tuning_tables(root, parsed, tables, forward_reference(parsed, root))
