@@ -2,9 +2,13 @@
 # override (Sigma[a_hat, a_hat] above the threshold calibrated on the clean level ->
 # the lowest-variance action), thompson (logits drawn from N(mu, Sigma)) and risk-averse
 # (argmax mu - k sigma, k = 1), clean and at two levels of each noise, through protocol v2.
-# The mode - greedy differences are paired on the networks (modes.csv).
-methods: [bayes]
+# The mode - greedy differences are paired on the networks (modes.csv). `bayes-thesis`:
+# the Bayes agent trained with the thesis objective's tuned config (specs/tuned/thesis.yaml),
+# the study's networks of that method (the zoo's once exported).
+methods: [bayes, bayes-thesis]
 seeds: 0-4
+variants:
+  bayes-thesis: {agent: bayes, overrides: tuned/thesis.yaml}
 train:
   steps: 300000
   world: circuit2
