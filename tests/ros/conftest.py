@@ -34,19 +34,21 @@ class Launcher:
         self.procs: list[tuple[subprocess.Popen, Path]] = []
 
     def start(
-        self, name: str, argv: list[str], env: dict[str, str] | None = None
+        self, name: str, argv: list[str], env: dict[str, str] | None = None, **popen
     ) -> subprocess.Popen:
         env = self.env if env is None else env
         require_localhost(env)  # refuse before anything can call rclpy.init
         log = self.logs / f"{name}.log"
         proc = subprocess.Popen([sys.executable, *argv], env=env, cwd=REPO,
-                                stdout=subprocess.PIPE, stderr=open(log, "w"), text=True)  # fmt: skip
+                                stdout=subprocess.PIPE, stderr=open(log, "w"), text=True,
+                                **popen)  # fmt: skip
         self.procs.append((proc, log))
         return proc
 
-    def node(self, name: str, *args: str, env: dict[str, str] | None = None) -> subprocess.Popen:
+    def node(self, name: str, *args: str, env: dict[str, str] | None = None,
+             **popen) -> subprocess.Popen:  # fmt: skip
         """``activeslam ros ARGS`` (the CLI, as a user runs it)."""
-        return self.start(name, ["-m", "activeslam.cli", "ros", *args], env=env)
+        return self.start(name, ["-m", "activeslam.cli", "ros", *args], env=env, **popen)
 
     def stop(self, proc: subprocess.Popen, timeout: float = 15.0) -> int:
         """SIGINT, as Ctrl-C does; kill if it does not end within ``timeout``."""

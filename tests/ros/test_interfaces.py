@@ -4,6 +4,8 @@ is there; the launcher refuses a node that could discover other hosts."""
 from __future__ import annotations
 
 import json
+import signal
+import time
 from pathlib import Path
 
 import pytest
@@ -64,3 +66,26 @@ def test_a_node_error_is_one_line_and_exit_2(launcher):
     assert proc.wait(timeout=60) == 2
     err = [ln for ln in (launcher.logs / "world.log").read_text().splitlines() if ln]
     assert len(err) == 1 and err[0].startswith("activeslam: error: unknown world"), err
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def test_sigint_during_a_publish_still_stops_the_sim_cleanly(launcher, tmp_path):
+    """SIGINT shuts rclpy's context down while a tick may be publishing; that publish then
+    fails ("publisher's context is invalid") and must end the node as the signal does: exit
+    0, recording finished. Started as a non-interactive shell starts a background job
+    (SIGINT ignored, so Python raises no KeyboardInterrupt and rclpy's handler alone acts)
+    at 500 steps/s, the race is the rule: exit 1 in 4 of 4 runs before the fix."""
+    record = tmp_path / "fast.mcap"
+    proc = launcher.node("fast", "sim", "--record", str(record), "--ros-args", "-p",
+                         "rate:=500.0", preexec_fn=_ignore_sigint)  # fmt: skip
+    log = launcher.logs / "fast.log"
+    deadline = time.monotonic() + 60
+    while "steps/s" not in log.read_text() and time.monotonic() < deadline:
+        assert proc.poll() is None, log.read_text()[-3000:]
+        time.sleep(0.2)
+    time.sleep(2.0)  # ticking
+    assert launcher.stop(proc) == 0, log.read_text()[-3000:]
+    assert "wrote" in log.read_text() and record.stat().st_size > 0

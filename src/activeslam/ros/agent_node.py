@@ -18,13 +18,13 @@ import math
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 
 from activeslam.ros import messages
 from activeslam.ros.agent import DepthAgent
 from activeslam.ros.interfaces import message_class, qos, to_ros
+from activeslam.ros.spin import spin_until_shutdown
 from activeslam.ros.topics import AGENT_TOPICS
 
 __all__ = ["AgentNode", "default_parameters", "main"]
@@ -93,9 +93,7 @@ def main(defaults: dict, ros_args: list[str] | None = None) -> int:
     node = None
     try:
         node = AgentNode(defaults)
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        spin_until_shutdown(node)
     finally:
         if node is not None:
             node.stop()

@@ -20,13 +20,13 @@ import time
 
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from activeslam.errors import ConfigError
 from activeslam.ros import messages
 from activeslam.ros.driver import SimDriver
 from activeslam.ros.interfaces import message_class, qos, to_ros
+from activeslam.ros.spin import spin_until_shutdown
 from activeslam.ros.topics import MAP_RATE, SIM_RATE, SIM_TOPICS
 
 __all__ = ["SimNode", "default_parameters", "main"]
@@ -114,9 +114,7 @@ def main(defaults: dict, ros_args: list[str] | None = None) -> int:
     node = None
     try:
         node = SimNode(defaults)
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        spin_until_shutdown(node)
     finally:
         if node is not None:
             node.close()
