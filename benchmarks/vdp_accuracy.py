@@ -53,8 +53,21 @@ is not a test, as it reuses the MC draws). ``--layers``: for the first checkpoin
 frames, the median over elements of VDP variance / MC variance after every layer of the
 unfused network (a second MC, same sample count), which locates where the two part.
 
+Activation rules (``--activations``, the issue's "exact-moment ReLU in place of the
+first-order ELU"): ``elu`` measures the trained network as it is (first-order ELU, eq 3.5).
+``relu`` and ``exact-relu`` put a ReLU in place of every ELU of the same trained weights,
+propagated by the first-order rule (``VDPReLU``) or by the exact rectified-Gaussian
+moments (``VDPExactReLU``), refit the batch-norm statistics on the clean frames (those of
+the ELU outputs put the ReLU network's logits some 1000x off scale), and measure that ReLU
+network against its own Monte Carlo (the same weight draws, ReLU on the mean path): how
+much of VDP's error is the activation rule's. A ReLU network is not the trained policy, so
+its rows are labelled ``<noise> / <activation>``. The head already carries the full covariance: the last conv is 1 x 1, so
+the 128 features enter ``VDPFlatten(full=True)`` and the FC layer's 3 x 3 output
+covariance is full; the features' covariance is diagonal because every conv rule is.
+
     OMP_NUM_THREADS=1 python benchmarks/vdp_accuracy.py [--checkpoints A,B] [--frames 100]
         [--samples 300] [--sigmas 0.1,0.5] [--seed 0] [--quick] [--layers]
+        [--activations elu,relu,exact-relu]
 
 ``--quick``: 16 frames, 50 samples (a smoke run). Prints the Markdown tables, then one
 JSON line with every figure.
@@ -85,6 +98,7 @@ ROBOTS = 10
 STRIDE = 4
 """Every STRIDE-th step's frames are kept (consecutive frames are nearly equal)."""
 QUANTITIES = ("p_ahat", "var_ahat", "trace", "logit_var_ahat", "logit_trace")
+ACTIVATIONS = ("elu", "relu", "exact-relu")
 LABELS = {
     "p_ahat": "mu[a_hat]",
     "var_ahat": "Sigma[a_hat,a_hat]",
@@ -389,6 +403,32 @@ def measure(actor, x: torch.Tensor, samples: int, seed: int) -> dict:
     }
 
 
+def with_activation(actor, kind: str, frames: torch.Tensor):
+    """``actor`` itself for ``elu``; else a copy whose every ``VDPELU`` is a ``VDPReLU``
+    (``relu``: first order) or a ``VDPExactReLU`` (``exact-relu``), run unfused, with its
+    batch-norm statistics refitted on ``frames`` (the ELU's no longer fit)."""
+    import copy
+
+    from activeslam.vdp import VDPELU, VDPExactReLU, VDPReLU, mean_only
+
+    if kind == "elu":
+        return actor
+    swapped = copy.deepcopy(actor)
+    net = swapped.net
+    for name, m in list(net.named_children()):
+        if isinstance(m, VDPELU):
+            setattr(net, name, VDPReLU() if kind == "relu" else VDPExactReLU())
+    net.fuse = False
+    for m in [m for m in net.modules() if isinstance(m, torch.nn.BatchNorm2d)]:
+        m.reset_running_stats()  # one at a time, in order: each fits its input as the
+        m.momentum = None  # finished (eval-mode) network feeds it; the plain batch average
+        m.train()
+        with torch.no_grad(), mean_only():
+            net(frames)
+        m.eval()
+    return swapped
+
+
 def _slice(per: dict, sl: slice) -> dict:
     out = {}
     for k, v in per.items():
@@ -428,11 +468,13 @@ def run(
     sigmas: list[float],
     seed: int,
     layers: bool = False,
+    activations: tuple[str, ...] = ("elu",),
 ):
     from activeslam.agents import load_actor
     from activeslam.seeding import derive_seed, label_key
 
-    conditions = ["clean"] + [f"sigma={s:g}" for s in sigmas]
+    noises = ["clean"] + [f"sigma={s:g}" for s in sigmas]
+    conditions = [n if a == "elu" else f"{n} / {a}" for a in activations for n in noises]
     networks: dict[str, dict] = {}
     per_cond: dict[str, list[dict]] = {c: [] for c in conditions}
     seconds: dict[str, float] = {}
@@ -443,14 +485,17 @@ def run(
         actor = load_actor(resolve(ckpt))
         if not actor.bayesian:
             raise SystemExit(f"{ckpt}: not a Bayes actor (no weight posterior)")
-        clean = collect_frames(actor, frames, seed)
+        clean = collect_frames(actor, frames, seed)  # the trained (ELU) policy's frames
         x = torch.cat([clean] + [add_noise(clean, s, seed) for s in sigmas])
-        per = measure(actor, x, samples, derive_seed(seed, label_key(label)))
         networks[label] = {}
-        for i, c in enumerate(conditions):
-            part = _slice(per, slice(i * frames, (i + 1) * frames))
-            per_cond[c].append(part)
-            networks[label][c] = condition_summary(part)
+        for k, act in enumerate(activations):
+            per = measure(
+                with_activation(actor, act, clean), x, samples, derive_seed(seed, label_key(label))
+            )
+            for i, c in enumerate(conditions[k * len(noises) : (k + 1) * len(noises)]):
+                part = _slice(per, slice(i * frames, (i + 1) * frames))
+                per_cond[c].append(part)
+                networks[label][c] = condition_summary(part)
         if layers and per_layer is None:
             gen = torch.Generator().manual_seed(derive_seed(seed, label_key(label), 1))
             per_layer = layer_ratios(actor, clean, samples, gen)
@@ -536,7 +581,16 @@ def main(argv: list[str] | None = None) -> dict:
         action="store_true",
         help="also the layer-by-layer variance ratio (first checkpoint, clean frames)",
     )
+    parser.add_argument(
+        "--activations",
+        default="elu",
+        help=f"comma list of {', '.join(ACTIVATIONS)}: the trained ELU network, and the same "
+        "weights with ReLU by the first-order or the exact-moment rule",
+    )
     args = parser.parse_args(argv)
+    activations = tuple(a.strip() for a in args.activations.split(",") if a.strip())
+    if not activations or any(a not in ACTIVATIONS for a in activations):
+        parser.error(f"--activations: expected a comma list of {', '.join(ACTIVATIONS)}")
     frames = args.frames if args.frames is not None else (16 if args.quick else 100)
     samples = args.samples if args.samples is not None else (50 if args.quick else 300)
     try:
@@ -549,7 +603,7 @@ def main(argv: list[str] | None = None) -> dict:
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     conditions, networks, pooled, seconds, per_layer = run(
-        checkpoints, frames, samples, sigmas, args.seed, args.layers
+        checkpoints, frames, samples, sigmas, args.seed, args.layers, activations
     )
     total = time.perf_counter() - t0
 
@@ -576,6 +630,7 @@ def main(argv: list[str] | None = None) -> dict:
         "frames": frames,
         "samples": samples,
         "sigmas": sigmas,
+        "activations": list(activations),
         "seed": args.seed,
         "quick": args.quick,
         "threads": 1,

@@ -7,6 +7,7 @@ import json
 import math
 
 import pytest
+import torch
 
 CHECKPOINT = "src/activeslam/models/bayes"
 
@@ -63,3 +64,44 @@ def test_arguments_are_checked(benchmark_script):
         script.main(["--quick", "--checkpoints", CHECKPOINT, "--samples", "2"])
     with pytest.raises(SystemExit):
         script.main(["--quick", "--checkpoints", CHECKPOINT, "--sigmas", "0.1,x"])
+    with pytest.raises(SystemExit):
+        script.main(["--quick", "--checkpoints", CHECKPOINT, "--activations", "elu,gelu"])
+
+
+def test_an_activation_swap_replaces_every_elu_and_refits_batch_norm(benchmark_script, frames):
+    """``exact-relu``: every ELU of a copy becomes a VDPExactReLU; each batch-norm's running
+    mean is then its input's mean over the refit frames (computed here by a hook on the
+    unfused mean path); the trained actor is untouched."""
+    from activeslam.agents import load_actor
+    from activeslam.vdp import VDPELU, VDPExactReLU, mean_only
+
+    script = benchmark_script("vdp_accuracy")
+    actor = load_actor(CHECKPOINT)
+    before = {k: v.clone() for k, v in actor.net.state_dict().items()}
+    x = frames[:12]
+    swapped = script.with_activation(actor, "exact-relu", x)
+    assert script.with_activation(actor, "elu", x) is actor
+    kinds = [type(m) for m in swapped.net.children()]
+    assert VDPELU not in kinds and kinds.count(VDPExactReLU) == 10
+    assert all(torch.equal(v, actor.net.state_dict()[k]) for k, v in before.items())
+    norms = [m for m in swapped.net.modules() if isinstance(m, torch.nn.BatchNorm2d)]
+    inputs = []
+    hooks = [m.register_forward_pre_hook(lambda m, a: inputs.append(a[0])) for m in norms]
+    with torch.no_grad(), mean_only():
+        swapped.net(x)
+    for h in hooks:
+        h.remove()
+    for m, seen in zip(norms, inputs, strict=True):
+        assert torch.allclose(m.running_mean, seen.mean.mean(dim=(0, 2, 3)), atol=1e-5)
+
+
+def test_activation_rows_are_reported_per_noise(benchmark_script, capsys):
+    script = benchmark_script("vdp_accuracy")
+    res = script.main(["--quick", "--frames", "6", "--samples", "8", "--sigmas", "0.5",
+                       "--checkpoints", "src/activeslam/models/original/bayes",
+                       "--activations", "elu,exact-relu"])  # fmt: skip
+    assert res["activations"] == ["elu", "exact-relu"]
+    conditions = ["clean", "sigma=0.5", "clean / exact-relu", "sigma=0.5 / exact-relu"]
+    assert list(res["pooled"]) == conditions
+    assert any(r.startswith("| clean / exact-relu | S[a_hat,a_hat] (logit) |")
+               for r in capsys.readouterr().out.splitlines())  # fmt: skip
