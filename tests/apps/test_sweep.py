@@ -9,6 +9,7 @@ import yaml
 from scipy import stats
 
 from activeslam.apps.sweep import builtin_specs, load_spec, plan_networks, plan_runs, plan_sweep
+from activeslam.apps.sweep.plan import train_config
 from activeslam.apps.sweep.run import interleaved
 from activeslam.apps.sweep.tables import difference_rows, mode_rows, summary_rows
 from activeslam.errors import ConfigError
@@ -44,7 +45,9 @@ def test_study_reuses_the_zoo_networks_trained_with_the_shipped_config(tmp_path)
             assert Path(net.checkpoint) == zoo / method / f"seed{seed}"
     assert nets["det-original"].method == "det-original"
     tuned = yaml.safe_load((SPECS / "tuned/thesis.yaml").read_text())["overrides"]
-    thesis = nets["bayes-thesis-seed0"].train  # the thesis objective's tuned config
+    assert nets["bayes-thesis-seed0"].method == "bayes-thesis"
+    variant = spec.variant("bayes-thesis")  # the thesis objective's tuned config
+    thesis = train_config(spec.train, variant.agent, 0, extra=variant.overrides)
     assert thesis.agent == "bayes" and thesis.steps == 300000
     assert thesis.a2c.objective == "thesis" and thesis.a2c.nll_weight == tuned["a2c"]["nll_weight"]
     assert thesis.network.rho_init == tuned["network"]["rho_init"]

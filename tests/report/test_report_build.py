@@ -145,8 +145,17 @@ def test_zoo_networks_are_training_runs_grouped_by_method():
 
     zoo = Path(__file__).resolve().parents[2] / "src" / "activeslam" / "models" / "zoo"
     _, trains = collect([zoo])
-    methods = sorted(t.method for t in trains)
-    assert methods == ["bayes"] * 5 + ["det"] * 5 + ["explorer-bayes"] * 3 + ["explorer-det"] * 3
+    assert sorted(Path(t.path) for t in trains) == sorted(
+        p.parent for p in zoo.glob("*/seed*/epochs.csv")
+    )
+    assert all(t.method == Path(t.path).parent.name for t in trains)  # zoo/<method>/seed<k>
+    methods = [t.method for t in trains]
+    assert [methods.count(m) for m in ("bayes", "det", "explorer-bayes", "explorer-det")] == [
+        5,
+        5,
+        3,
+        3,
+    ]
     assert train_method("bayes", {"a2c": {"objective": "thesis"}}) == "bayes-thesis"
     assert train_method("det", {"a2c": {"objective": "thesis"}}) == "det"
     explore = {"env": {"reward": {"preset": "exploration", "crash_penalty": -5.0}}}
