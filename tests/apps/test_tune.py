@@ -213,3 +213,5 @@ def test_objectives_limit_the_search_and_the_tables_keep_every_recorded_one(tmp_
     assert "`thesis` learns with these settings" in (tmp_path / "tuning.md").read_text()
     with pytest.raises(ConfigError, match=r"--objectives: unknown \['cod'\]"):
         run_mod.run_tune("objectives", tmp_path, objectives=["cod"])
+    with pytest.raises(ConfigError, match=r"--objectives: empty"):
+        run_mod.run_tune("objectives", tmp_path, objectives=[])

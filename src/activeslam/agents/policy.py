@@ -46,7 +46,7 @@ import torch
 from activeslam.agents.actor import Actor
 from activeslam.agents.noise_estimate import immerkaer_sigma
 from activeslam.errors import ConfigError
-from activeslam.policy import OVERRIDE_THRESHOLD, ActionChoice, PolicyContext
+from activeslam.policy import ACTING_MODES, OVERRIDE_THRESHOLD, ActionChoice, PolicyContext
 from activeslam.vdp import Gaussian, mean_only
 
 __all__ = [
@@ -58,7 +58,8 @@ __all__ = [
     "as_observation_tensor",
 ]
 
-MODES = ("sample", "greedy", "override", "thompson", "risk-averse")
+MODES = ACTING_MODES
+"""The ``mode`` values of an :class:`ActorPolicy`."""
 DEFAULT_SIGNALS = ("variance", "trace", "entropy", "logit_variance", "logit_trace")
 """The signals an :class:`ActorPolicy` computes unless told otherwise."""
 SIGNALS = (*DEFAULT_SIGNALS, "sigma_hat")

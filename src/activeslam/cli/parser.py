@@ -9,7 +9,7 @@ from pathlib import Path
 
 from activeslam.cli import commands
 from activeslam.config import builtin_spec_names
-from activeslam.policy.base import OVERRIDE_THRESHOLD
+from activeslam.policy.base import ACTING_MODES, OVERRIDE_THRESHOLD
 
 NOISE_CHOICES = ["none", "gaussian", "salt_pepper", "blur", "fgsm", "pgd", "smooth_pgd", "stealth"]
 """``evaluate --noise`` (``robustness.NOISES``, kept here so that ``--help`` needs no torch)."""
@@ -159,7 +159,7 @@ def _add_acting_options(ev) -> None:
     propagates the covariance at all."""
     ev.add_argument(
         "--mode",
-        choices=["greedy", "override", "thompson", "risk-averse", "sample"],
+        choices=ACTING_MODES,
         default="greedy",
         help="acting mode (docs/agents.md, 'Acting modes')",
     )

@@ -10,7 +10,9 @@ it, and :class:`activeslam.rollout.Rollout` runs any of them.
 """
 
 from activeslam.policy.base import (
+    ACTING_MODES,
     OVERRIDE_THRESHOLD,
+    SIGMA_MODES,
     ActionChoice,
     Policy,
     PolicyContext,
@@ -25,8 +27,10 @@ from activeslam.policy.baselines import (
 )
 
 __all__ = [
+    "ACTING_MODES",
     "BASELINES",
     "OVERRIDE_THRESHOLD",
+    "SIGMA_MODES",
     "ActionChoice",
     "ForwardPolicy",
     "FrontierPolicy",

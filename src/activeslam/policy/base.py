@@ -8,11 +8,24 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["OVERRIDE_THRESHOLD", "ActionChoice", "Policy", "PolicyContext", "fixed_choice"]
+__all__ = [
+    "ACTING_MODES",
+    "OVERRIDE_THRESHOLD",
+    "SIGMA_MODES",
+    "ActionChoice",
+    "Policy",
+    "PolicyContext",
+    "fixed_choice",
+]
 
 OVERRIDE_THRESHOLD = 0.3
 """The thesis code's override threshold tau on Sigma[a_hat, a_hat] (docs/design.md,
 "Thesis text versus code"): the one default of every override mode."""
+ACTING_MODES = ("greedy", "override", "thompson", "risk-averse", "sample")
+"""How a learned actor turns its action distribution into an action (docs/agents.md,
+"Acting modes")."""
+SIGMA_MODES = ("override", "thompson", "risk-averse")
+"""The acting modes that read the covariance Sigma (the rest need only the mean)."""
 
 
 @dataclass(frozen=True)

@@ -7,15 +7,14 @@ from dataclasses import dataclass, field
 
 from activeslam.apps.evaluation.protocol import PROTOCOLS
 from activeslam.errors import ConfigError
-from activeslam.policy import OVERRIDE_THRESHOLD
+from activeslam.policy import ACTING_MODES, OVERRIDE_THRESHOLD, SIGMA_MODES
 from activeslam.robustness.perturbations import DEFAULT_LEVELS, NOISES
 from activeslam.seeding import derive_seed, label_key
 
 __all__ = ["EVAL_MODES", "EvalConfig", "eval_seed", "level_label"]
 
-EVAL_MODES = ("greedy", "override", "thompson", "risk-averse", "sample")
-"""Acting modes of an evaluation (:data:`activeslam.agents.policy.MODES`)."""
-SIGMA_MODES = ("override", "thompson", "risk-averse")
+EVAL_MODES = ACTING_MODES
+"""Acting modes of an evaluation (:data:`activeslam.policy.ACTING_MODES`)."""
 """The acting modes that read the covariance."""
 
 

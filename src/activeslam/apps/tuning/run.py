@@ -100,8 +100,10 @@ def _selected(spec: TuneSpec, objectives: Sequence[str] | None) -> tuple[str, ..
     """The objectives to search: ``objectives`` (checked against the spec's), or all."""
     if objectives is None:
         return spec.objectives
+    if not objectives:
+        raise ConfigError(f"--objectives: empty; the spec's: {list(spec.objectives)}")
     bad = [o for o in objectives if o not in spec.objectives]
-    if bad or not objectives:
+    if bad:
         raise ConfigError(f"--objectives: unknown {bad}; the spec's: {list(spec.objectives)}")
     return tuple(objectives)
 
