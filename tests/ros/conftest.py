@@ -66,13 +66,22 @@ class Launcher:
             self.stop(proc)
 
 
+def _domain_id() -> str:
+    """A ROS domain per pytest-xdist worker (gw0 -> 40, gw1 -> 41, ...): nodes of tests that
+    run side by side never see each other's topics."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+    return str(40 + int(worker.removeprefix("gw")) % 60)
+
+
 @pytest.fixture(scope="session")
 def ros_env(tmp_path_factory) -> dict[str, str]:
-    """The nodes' environment: localhost discovery, one thread, a tf2_msgs cache built once."""
+    """The nodes' environment: localhost discovery in this worker's domain, one thread, a
+    tf2_msgs cache built once."""
     pytest.importorskip("rclpy")
     cache = tmp_path_factory.mktemp("ros-cache")
     env = localhost_env({**os.environ, "OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1",
-                         "ACTIVESLAM_ROS_CACHE": str(cache)})  # fmt: skip
+                         "ACTIVESLAM_ROS_CACHE": str(cache),
+                         "ROS_DOMAIN_ID": _domain_id()})  # fmt: skip
     require_localhost(env)
     build = subprocess.run([sys.executable, "-c", "from activeslam.ros.tf2_build import "
                             "ensure_tf2_msgs; ensure_tf2_msgs()"], env=env, capture_output=True,
