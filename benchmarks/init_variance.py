@@ -29,6 +29,17 @@ import math
 import numpy as np
 import torch
 
+from activeslam.cli.parser import positive_int
+
+
+def at_least_two(text: str) -> int:
+    """A sample count >= 2 (a variance needs two draws)."""
+    value = positive_int(text)
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"{text!r}: a variance needs at least 2 samples")
+    return value
+
+
 RHOS = (-9.0, -8.0, -6.9, -6.0, -5.5, -5.0, -4.5, -4.0)
 """The search space's initial rho range (-9 to -4), with the thesis code's -6.9."""
 
@@ -39,12 +50,14 @@ def random_frames(steps: int, seed: int, robots: int = 16) -> torch.Tensor:
 
     env = ActiveSLAMVectorEnv(robots, world="circuit2")
     rng = np.random.default_rng(seed)
-    obs, _ = env.reset(seed=seed)
-    frames = [obs]
-    for _ in range(steps - 1):
-        obs, *_ = env.step(rng.integers(0, 3, robots))
-        frames.append(obs)
-    env.close()
+    try:
+        obs, _ = env.reset(seed=seed)
+        frames = [obs]
+        for _ in range(steps - 1):
+            obs, *_ = env.step(rng.integers(0, 3, robots))
+            frames.append(obs)
+    finally:
+        env.close()
     return torch.from_numpy(np.concatenate(frames)).float()
 
 
@@ -74,9 +87,9 @@ def variances_at_init(x: torch.Tensor, rho: float, samples: int) -> dict[str, fl
 
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--steps", type=int, default=8)
+    p.add_argument("--steps", type=positive_int, default=8)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--samples", type=int, default=200)
+    p.add_argument("--samples", type=at_least_two, default=200)
     p.add_argument("--rhos", type=float, nargs="+", default=list(RHOS))
     args = p.parse_args(argv)
     torch.set_num_threads(1)

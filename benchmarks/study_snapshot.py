@@ -29,7 +29,7 @@ from activeslam.report.across_networks import headline_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from zoo import export_run  # noqa: E402
+from zoo import ZOO_STEPS, ZOO_WORLD, export_run  # noqa: E402
 
 
 def copy_records(sweep: Path, dest: Path) -> int:
@@ -44,12 +44,18 @@ def copy_records(sweep: Path, dest: Path) -> int:
     return n
 
 
+def _zoo_standard(cfg) -> bool:
+    """Trained as every zoo network is: ``ZOO_STEPS`` on ``ZOO_WORLD`` alone."""
+    return cfg.steps == ZOO_STEPS and cfg.world == ZOO_WORLD and cfg.worlds is None
+
+
 def export_trained(plan, spec: str, sweep: Path) -> list[str]:
-    """Export each network the sweep trained to its full budget to the zoo (once)."""
+    """Export each network the sweep trained to its full budget, at the zoo's standard, to
+    the zoo (once)."""
     command = f"activeslam sweep {spec} --out {sweep}"
     out = []
     for net, _ in plan:
-        if net.train is None:
+        if net.train is None or not _zoo_standard(net.train):
             continue
         run = Path(net.checkpoint).parent
         if export_run(net.method, net.seed, run, net.train.steps, command) is not None:
@@ -70,7 +76,7 @@ def main() -> int:
     tables = write_tables(sweep, plan, spec.method_pairs, dest=dest)
     (dest / "networks.csv").replace(args.networks_csv)
     runs = copy_records(sweep, dest)
-    exported = export_trained(plan, args.spec, sweep)
+    exported = export_trained(plan, args.spec, sweep) if spec.train.zoo else []
     nets = sorted({r["network"] for r in tables["networks"]})
     title = f"Sweep {args.spec} (snapshot: {len(nets)} of {len(plan)} networks with results)"
     (dest / "summary.md").write_text(

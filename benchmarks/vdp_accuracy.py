@@ -591,6 +591,8 @@ def main(argv: list[str] | None = None) -> dict:
     activations = tuple(a.strip() for a in args.activations.split(",") if a.strip())
     if not activations or any(a not in ACTIVATIONS for a in activations):
         parser.error(f"--activations: expected a comma list of {', '.join(ACTIVATIONS)}")
+    if len(set(activations)) < len(activations):
+        parser.error(f"--activations: {args.activations!r} names one twice")
     frames = args.frames if args.frames is not None else (16 if args.quick else 100)
     samples = args.samples if args.samples is not None else (50 if args.quick else 300)
     try:

@@ -22,6 +22,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "src/activeslam/models/train_config.yaml"
 ZOO = ROOT / "src/activeslam/models/zoo"
+ZOO_STEPS = 300_000
+"""Every zoo network's budget (the thesis's 200 epochs x 1500 steps)."""
+ZOO_WORLD = "circuit2"
 
 
 def _seeds(text: str) -> list[int]:
@@ -30,7 +33,7 @@ def _seeds(text: str) -> list[int]:
 
 
 def _command(method: str, seed: int, run: Path, steps: int) -> list[str]:
-    return ["activeslam", "train", "--agent", method, "--world", "circuit2", "--steps",
+    return ["activeslam", "train", "--agent", method, "--world", ZOO_WORLD, "--steps",
             str(steps), "--seed", str(seed), "--config", str(CONFIG), "--out", str(run),
             "--no-progress"]  # fmt: skip
 
@@ -42,7 +45,8 @@ def _commit() -> str | None:
 
 def export_run(method: str, seed: int, run: Path, steps: int, command: str) -> Path | None:
     """Export a run finished at ``steps`` to ``models/zoo/<method>/seed<seed>`` (once),
-    without optimiser state, with its learning curve and ``command`` as provenance."""
+    without optimiser state, with its learning curve and ``command`` as provenance. Written
+    beside it first and renamed into place, so a kill leaves no half export."""
     from activeslam.agents.checkpoint import export_policy
 
     metrics = run / "metrics.json"
@@ -54,8 +58,12 @@ def export_run(method: str, seed: int, run: Path, steps: int, command: str) -> P
         return None
     provenance = {"command": command.replace(f"{ROOT}/", ""), "seed": seed, "steps": m["steps"],
                   "commit_at_export": _commit(), "final_epoch": m.get("final_epoch")}  # fmt: skip
-    export_policy(run / "checkpoint", dest, provenance)
-    shutil.copy(run / "epochs.csv", dest / "epochs.csv")
+    part = dest.with_name(dest.name + ".part")
+    shutil.rmtree(part, ignore_errors=True)
+    export_policy(run / "checkpoint", part, provenance)
+    shutil.copy(run / "epochs.csv", part / "epochs.csv")
+    shutil.rmtree(dest, ignore_errors=True)  # a directory without meta.json: no export
+    part.rename(dest)
     return dest
 
 
@@ -69,7 +77,7 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", default="0-4", help="a seed or a range, e.g. 0-4")
     p.add_argument("--methods", default="det,bayes")
-    p.add_argument("--steps", type=int, default=300_000)
+    p.add_argument("--steps", type=int, default=ZOO_STEPS)
     p.add_argument("--runs", default="runs/zoo", help="training run directories")
     p.add_argument("--export-only", action="store_true")
     args = p.parse_args()

@@ -20,6 +20,15 @@ from hypothesis import strategies as st
 from activeslam.errors import ActiveSLAMError
 
 COUNTS: Counter = Counter()
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _print_counts():
+    """Print what the property tests generated and refused, once the module is done (-s)."""
+    yield
+    print("\nproperty-test counts:", json.dumps(dict(sorted(COUNTS.items()))))
+
+
 CI = settings(max_examples=25, deadline=20_000, derandomize=True,
               suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])  # fmt: skip
 MANY = settings(CI, max_examples=400, derandomize=False)
@@ -228,8 +237,3 @@ def test_checkpoint_dirs(tmp_path_factory, meta, tensors, real):
 )
 def test_map_yaml_and_image_many(tmp_path_factory, meta, rows, cols, data):
     _check_map(tmp_path_factory.mktemp("map"), meta, rows, cols, data)
-
-
-def test_zz_report_counts():
-    """Print what the property tests generated and refused (run with -s)."""
-    print("\nproperty-test counts:", json.dumps(dict(sorted(COUNTS.items()))))

@@ -11,6 +11,7 @@ from activeslam.agents import Actor, ActorPolicy
 from activeslam.agents.checkpoint import load_checkpoint, load_state_checked, save_checkpoint
 from activeslam.agents.objectives import actor_loss
 from activeslam.errors import CheckpointError, ConfigError
+from activeslam.policy import SIGMA_MODES
 from activeslam.vdp import Gaussian
 
 
@@ -74,6 +75,15 @@ def test_actor_policy_refuses_unknown_modes_and_signals():
         ActorPolicy(Actor("det"), "boltzmann")
     with pytest.raises(ConfigError, match="signal"):
         ActorPolicy(Actor("det"), signals=("bald",))
+
+
+@pytest.mark.parametrize("mode", SIGMA_MODES)
+def test_a_mode_that_reads_sigma_refuses_the_mean_path_of_a_bayes_actor(mode):
+    """Without Sigma these modes would act greedy without a word; a DET actor has no Sigma
+    either way, so it may."""
+    with pytest.raises(ConfigError, match=f"mode '{mode}' reads the covariance"):
+        ActorPolicy(Actor("bayes"), mode, variance=False)
+    assert ActorPolicy(Actor("det"), mode, variance=False).mode == mode
 
 
 def test_code_objective_matches_formula():

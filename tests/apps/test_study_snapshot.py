@@ -30,6 +30,7 @@ def test_a_trained_network_is_exported_once_and_then_reused(
     zoo = tmp_path / "zoo"
     monkeypatch.setattr(sys.modules["zoo"], "ZOO", zoo)
     monkeypatch.setattr(sweep_plan, "ZOO", zoo)
+    monkeypatch.setattr(snapshot, "ZOO_STEPS", 64)
     (tmp_path / "spec.yaml").write_text(SPEC)
     spec, out = load_spec(tmp_path / "spec.yaml"), tmp_path / "sweep"
     plan = [(net, []) for net in plan_networks(spec, out)]
@@ -37,6 +38,10 @@ def test_a_trained_network_is_exported_once_and_then_reused(
     assert net.train is not None
     assert snapshot.export_trained(plan, "spec", out) == []  # not trained yet
     train(net.train, Path(net.checkpoint).parent)
+    (zoo / "bayes-x/seed0").mkdir(parents=True)  # a killed export's leftovers: replaced
+    monkeypatch.setattr(snapshot, "ZOO_STEPS", 300_000)
+    assert snapshot.export_trained(plan, "spec", out) == []  # not the zoo's budget
+    monkeypatch.setattr(snapshot, "ZOO_STEPS", 64)
 
     assert snapshot.export_trained(plan, "spec", out) == ["bayes-x-seed0"]
     assert snapshot.export_trained(plan, "spec", out) == []  # once
@@ -44,5 +49,6 @@ def test_a_trained_network_is_exported_once_and_then_reused(
     assert meta["step"] == 64 and meta["config"]["a2c"]["objective"] == "thesis"
     assert meta["provenance"]["command"].startswith("activeslam sweep spec --out ")
     assert (zoo / "bayes-x/seed0/epochs.csv").is_file()
+    assert not (zoo / "bayes-x/seed0.part").exists()
     (reused,) = plan_networks(spec, tmp_path / "fresh")
     assert reused.train is None and Path(reused.checkpoint) == zoo / "bayes-x/seed0"

@@ -160,9 +160,17 @@ def test_best_yaml_comes_only_from_a_trial_scored_at_the_full_budget(tmp_path):
     _write(tmp_path, rows, 100_000)
     best = yaml.safe_load((tmp_path / "best.yaml").read_text())
     assert best["trial"] == "t1" and best["overrides"]["a2c"]["kl_weight"] == 1e-5
-    (tmp_path / "best.yaml").unlink()
     _write(tmp_path, [r for r in rows if r["trial"] == "t0"], 100_000)
     assert (tmp_path / "trials.csv").is_file() and not (tmp_path / "best.yaml").exists()
+
+
+@pytest.mark.parametrize("names", ["", " , ", "thesis,cod"])
+def test_a_bad_objectives_option_is_one_line_and_exit_2(tmp_path, names):
+    """``--objectives ''`` names none (not every objective: hours of search); a typo names
+    one the spec lacks. Both stop before Ray starts."""
+    from activeslam.cli import main
+
+    assert main(["tune", "tiny", "--out", str(tmp_path / "out"), "--objectives", names]) == 2
 
 
 def test_a_trial_that_diverged_after_a_rung_reports_that_rung_again(tmp_path, monkeypatch):

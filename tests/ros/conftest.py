@@ -39,9 +39,10 @@ class Launcher:
         env = self.env if env is None else env
         require_localhost(env)  # refuse before anything can call rclpy.init
         log = self.logs / f"{name}.log"
-        proc = subprocess.Popen([sys.executable, *argv], env=env, cwd=REPO,
-                                stdout=subprocess.PIPE, stderr=open(log, "w"), text=True,
-                                **popen)  # fmt: skip
+        with open(log, "w") as err:  # the child holds its own copy
+            proc = subprocess.Popen([sys.executable, *argv], env=env, cwd=REPO,
+                                    stdout=subprocess.PIPE, stderr=err, text=True,
+                                    **popen)  # fmt: skip
         self.procs.append((proc, log))
         return proc
 
@@ -67,10 +68,12 @@ class Launcher:
 
 
 def _domain_id() -> str:
-    """A ROS domain per pytest-xdist worker (gw0 -> 40, gw1 -> 41, ...): nodes of tests that
-    run side by side never see each other's topics."""
-    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
-    return str(40 + int(worker.removeprefix("gw")) % 60)
+    """A ROS domain (1-100) per pytest-xdist worker of this pytest session: distinct for the
+    workers of one session (at most 4), and shifted by the session's process id, so nodes
+    of tests that run side by side, or of two sessions, do not see each other's topics."""
+    worker = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw"))
+    session = os.getppid() if "PYTEST_XDIST_WORKER" in os.environ else os.getpid()
+    return str(1 + (worker + 4 * (session % 25)) % 100)
 
 
 @pytest.fixture(scope="session")

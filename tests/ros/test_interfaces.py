@@ -4,7 +4,6 @@ is there; the launcher refuses a node that could discover other hosts."""
 from __future__ import annotations
 
 import json
-import signal
 import time
 from pathlib import Path
 
@@ -68,8 +67,12 @@ def test_a_node_error_is_one_line_and_exit_2(launcher):
     assert len(err) == 1 and err[0].startswith("activeslam: error: unknown world"), err
 
 
-def _ignore_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+IGNORING_SIGINT = (
+    "import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+    "os.execv(sys.executable, [sys.executable, '-m', 'activeslam.cli', *sys.argv[1:]])"
+)
+"""Ignore SIGINT, then exec the CLI: the ignored disposition survives exec, as a shell's
+background job inherits it (no ``preexec_fn``, which is unsafe in a threaded parent)."""
 
 
 def test_sigint_during_a_publish_still_stops_the_sim_cleanly(launcher, tmp_path):
@@ -79,13 +82,14 @@ def test_sigint_during_a_publish_still_stops_the_sim_cleanly(launcher, tmp_path)
     (SIGINT ignored, so Python raises no KeyboardInterrupt and rclpy's handler alone acts)
     at 500 steps/s, the race is the rule: exit 1 in 4 of 4 runs before the fix."""
     record = tmp_path / "fast.mcap"
-    proc = launcher.node("fast", "sim", "--record", str(record), "--ros-args", "-p",
-                         "rate:=500.0", preexec_fn=_ignore_sigint)  # fmt: skip
+    proc = launcher.start("fast", ["-c", IGNORING_SIGINT, "ros", "sim", "--record",
+                                   str(record), "--ros-args", "-p", "rate:=500.0"])  # fmt: skip
     log = launcher.logs / "fast.log"
     deadline = time.monotonic() + 60
     while "steps/s" not in log.read_text() and time.monotonic() < deadline:
         assert proc.poll() is None, log.read_text()[-3000:]
         time.sleep(0.2)
+    assert "steps/s" in log.read_text(), "the sim did not start ticking within 60 s"
     time.sleep(2.0)  # ticking
     assert launcher.stop(proc) == 0, log.read_text()[-3000:]
     assert "wrote" in log.read_text() and record.stat().st_size > 0

@@ -1,6 +1,8 @@
 """benchmarks/init_variance.py: VDP's variances of the untrained actor against a Monte
 Carlo over weight draws, at a small and at a large initial rho."""
 
+import pytest
+
 
 def test_vdp_matches_sampling_at_small_rho_and_breaks_down_at_large_rho(benchmark_script):
     script = benchmark_script("init_variance")
@@ -14,3 +16,10 @@ def test_vdp_matches_sampling_at_small_rho_and_breaks_down_at_large_rho(benchmar
     assert large["frames_softmax_var_over_quarter"] == 1.0
     assert large["mc_softmax_var_median"] <= 0.25 * 64 / 63 < large["softmax_var_median"]
     assert large["logit_var_median"] > 100 * small["logit_var_median"]
+
+
+@pytest.mark.parametrize("option", [["--steps", "0"], ["--samples", "1"], ["--samples", "x"]])
+def test_a_bad_size_exits_2_before_any_work(benchmark_script, option, capsys):
+    with pytest.raises(SystemExit) as stop:
+        benchmark_script("init_variance").main(option)
+    assert stop.value.code == 2 and option[0] in capsys.readouterr().err

@@ -66,6 +66,9 @@ def test_arguments_are_checked(benchmark_script):
         script.main(["--quick", "--checkpoints", CHECKPOINT, "--sigmas", "0.1,x"])
     with pytest.raises(SystemExit):
         script.main(["--quick", "--checkpoints", CHECKPOINT, "--activations", "elu,gelu"])
+    with pytest.raises(SystemExit) as twice:
+        script.main(["--quick", "--checkpoints", CHECKPOINT, "--activations", "elu,elu"])
+    assert twice.value.code == 2
 
 
 def test_an_activation_swap_replaces_every_elu_and_refits_batch_norm(benchmark_script, frames):

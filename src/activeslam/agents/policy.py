@@ -46,7 +46,13 @@ import torch
 from activeslam.agents.actor import Actor
 from activeslam.agents.noise_estimate import immerkaer_sigma
 from activeslam.errors import ConfigError
-from activeslam.policy import ACTING_MODES, OVERRIDE_THRESHOLD, ActionChoice, PolicyContext
+from activeslam.policy import (
+    ACTING_MODES,
+    OVERRIDE_THRESHOLD,
+    SIGMA_MODES,
+    ActionChoice,
+    PolicyContext,
+)
 from activeslam.vdp import Gaussian, mean_only
 
 __all__ = [
@@ -119,6 +125,8 @@ class ActorPolicy:
     ):
         if mode not in MODES:
             raise ConfigError(f"mode must be one of {list(MODES)}, got {mode!r}")
+        if mode in SIGMA_MODES and not variance and actor.bayesian:
+            raise ConfigError(f"mode {mode!r} reads the covariance: it needs variance=True")
         if input_noise not in INPUT_NOISES:
             raise ConfigError(
                 f"input_noise must be one of {list(INPUT_NOISES)}, got {input_noise!r}"

@@ -238,7 +238,11 @@ def export(args: argparse.Namespace) -> int:
 def tune(args: argparse.Namespace) -> int:
     from activeslam.apps.tuning import run_tune
 
-    only = args.objectives.split(",") if args.objectives else None
+    only = (
+        None
+        if args.objectives is None
+        else [o.strip() for o in args.objectives.split(",") if o.strip()]
+    )
     tables = _ray_job(run_tune, args, "tune", objectives=only)
     if tables is None:
         return 1

@@ -71,6 +71,8 @@ __all__ = [
 ]
 
 NOISES = ("none", "gaussian", "fgsm", "pgd", "stealth", "salt_pepper", "blur", "smooth_pgd")
+SIGMA_NOISES = ("stealth",)
+"""The noises whose attack reads the policy's covariance (a warning signal)."""
 STEALTH_SIGNALS = ("variance", "logit_variance", "entropy", "sigma_hat")
 """The detector signals :class:`StealthPGD` can keep at their clean value."""
 

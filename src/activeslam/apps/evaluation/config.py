@@ -8,14 +8,13 @@ from dataclasses import dataclass, field
 from activeslam.apps.evaluation.protocol import PROTOCOLS
 from activeslam.errors import ConfigError
 from activeslam.policy import ACTING_MODES, OVERRIDE_THRESHOLD, SIGMA_MODES
-from activeslam.robustness.perturbations import DEFAULT_LEVELS, NOISES
+from activeslam.robustness.perturbations import DEFAULT_LEVELS, NOISES, SIGMA_NOISES
 from activeslam.seeding import derive_seed, label_key
 
 __all__ = ["EVAL_MODES", "EvalConfig", "eval_seed", "level_label"]
 
 EVAL_MODES = ACTING_MODES
 """Acting modes of an evaluation (:data:`activeslam.policy.ACTING_MODES`)."""
-"""The acting modes that read the covariance."""
 
 
 @dataclass(frozen=True)
@@ -85,8 +84,8 @@ class EvalConfig:
             raise ConfigError("epochs, epoch_steps and robots must be >= 1")
         if self.protocol not in PROTOCOLS:
             raise ConfigError(f"protocol {self.protocol!r}: expected one of {list(PROTOCOLS)}")
-        if not self.variance and (self.mode in SIGMA_MODES or self.noise == "stealth"):
-            what = f"mode {self.mode!r}" if self.mode in SIGMA_MODES else "noise 'stealth'"
+        if not self.variance and (self.mode in SIGMA_MODES or self.noise in SIGMA_NOISES):
+            what = f"mode {self.mode!r}" if self.mode in SIGMA_MODES else f"noise {self.noise!r}"
             raise ConfigError(f"variance: {what} reads the covariance, so it needs variance: true")
 
     @property

@@ -77,7 +77,9 @@ def _finite(x: float) -> float:
 
 
 def _write(out: Path, rows: list[dict], max_steps: int) -> None:
-    """``trials.csv``, and ``best.yaml`` if a trial scored at ``max_steps``."""
+    """``trials.csv``, and ``best.yaml`` if a trial scored at ``max_steps`` (else none: a
+    ``best.yaml`` left by an earlier rule or search is removed)."""
+    (out / "best.yaml").unlink(missing_ok=True)
     if not rows:
         return
     with open(out / "trials.csv", "w", newline="") as fh:
