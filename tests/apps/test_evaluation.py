@@ -1,10 +1,12 @@
 """The evaluation protocol: records, determinism, workers == serial, baselines, the CLI."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+import activeslam
 from activeslam.apps.evaluation import EvalConfig, eval_seed, evaluate
 from activeslam.apps.evaluation.summary import split_clean
 from activeslam.apps.evaluation.sweep import evaluate_runs
@@ -146,11 +148,11 @@ def test_every_acting_mode_evaluates_and_the_variance_modes_are_seeded(tiny_chec
 
 
 @pytest.mark.parametrize("noise", ["none", "fgsm"])
-def test_the_mean_path_alone_gives_the_same_epochs(shared_data, noise):
+def test_the_mean_path_alone_gives_the_same_epochs(noise):
     """variance=False (the search's scoring) drives the robots exactly as the full VDP
     pass does, on the shipped Bayes network over 100-step epochs; only the variances are
     gone. FGSM's attack still differentiates the full network."""
-    ck = "src/activeslam/models/bayes"
+    ck = str(Path(activeslam.__file__).parent / "models" / "bayes")
     base = dict(epochs=2, epoch_steps=100, robots=2, seed=3, noise=noise, levels=(0.05,),
                 include_clean=False)  # fmt: skip
     full = evaluate(ck, EvalConfig(**base)).levels[-1]
