@@ -564,7 +564,7 @@ def layers_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> dict:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--checkpoints",
@@ -587,7 +587,11 @@ def main(argv: list[str] | None = None) -> dict:
         help=f"comma list of {', '.join(ACTIVATIONS)}: the trained ELU network, and the same "
         "weights with ReLU by the first-order or the exact-moment rule",
     )
-    args = parser.parse_args(argv)
+    return parser
+
+
+def _checked(parser: argparse.ArgumentParser, args: argparse.Namespace) -> dict:
+    """The run's sizes from ``args``; a bad one is the parser's one-line error (exit 2)."""
     activations = tuple(a.strip() for a in args.activations.split(",") if a.strip())
     if not activations or any(a not in ACTIVATIONS for a in activations):
         parser.error(f"--activations: expected a comma list of {', '.join(ACTIVATIONS)}")
@@ -602,13 +606,11 @@ def main(argv: list[str] | None = None) -> dict:
     checkpoints = [c for c in args.checkpoints.split(",") if c.strip()]
     if frames < 3 or samples < 4 or not checkpoints or any(not s > 0 for s in sigmas):
         parser.error("need --frames >= 3, --samples >= 4, a checkpoint and sigmas > 0")
-    torch.set_num_threads(1)
-    t0 = time.perf_counter()
-    conditions, networks, pooled, seconds, per_layer = run(
-        checkpoints, frames, samples, sigmas, args.seed, args.layers, activations
-    )
-    total = time.perf_counter() - t0
+    return dict(checkpoints=checkpoints, frames=frames, samples=samples, sigmas=sigmas,
+                activations=activations)  # fmt: skip
 
+
+def _print_tables(conditions, networks, pooled, per_layer, frames: int, samples: int) -> None:
     print(f"## pooled over {len(networks)} network(s), {frames} frames each, {samples} draws\n")
     print(markdown_table([(c, pooled[c]) for c in conditions], "noise"))
     print(
@@ -624,15 +626,29 @@ def main(argv: list[str] | None = None) -> dict:
     print("\n## per network\n")
     rows = [(f"{n} / {c}", networks[n][c]) for n in networks for c in conditions]
     print(markdown_table(rows, "network / noise"))
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    size = _checked(parser, args)
+    torch.set_num_threads(1)
+    t0 = time.perf_counter()
+    conditions, networks, pooled, seconds, per_layer = run(
+        size["checkpoints"], size["frames"], size["samples"], size["sigmas"], args.seed,
+        args.layers, size["activations"],
+    )  # fmt: skip
+    total = time.perf_counter() - t0
+    _print_tables(conditions, networks, pooled, per_layer, size["frames"], size["samples"])
     res = {
         "benchmark": "vdp_accuracy",
         "command": "python benchmarks/vdp_accuracy.py "
         + " ".join(argv if argv is not None else sys.argv[1:]),
         "checkpoints": list(networks),
-        "frames": frames,
-        "samples": samples,
-        "sigmas": sigmas,
-        "activations": list(activations),
+        "frames": size["frames"],
+        "samples": size["samples"],
+        "sigmas": size["sigmas"],
+        "activations": list(size["activations"]),
         "seed": args.seed,
         "quick": args.quick,
         "threads": 1,

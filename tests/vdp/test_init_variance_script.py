@@ -23,3 +23,12 @@ def test_a_bad_size_exits_2_before_any_work(benchmark_script, option, capsys):
     with pytest.raises(SystemExit) as stop:
         benchmark_script("init_variance").main(option)
     assert stop.value.code == 2 and option[0] in capsys.readouterr().err
+
+
+def test_the_rho_grid_spans_the_searchs_range(benchmark_script):
+    """RHOS covers the built-in search's initial-rho range, end to end."""
+    from activeslam.apps.tuning import load_tune_spec
+
+    lo, hi = load_tune_spec("objectives").space["network.rho_init"]["uniform"]
+    rhos = benchmark_script("init_variance").RHOS
+    assert (min(rhos), max(rhos)) == (lo, hi) and -6.9 in rhos  # and the thesis code's
