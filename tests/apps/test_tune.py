@@ -165,12 +165,15 @@ def test_best_yaml_comes_only_from_a_trial_scored_at_the_full_budget(tmp_path):
 
 
 @pytest.mark.parametrize("names", ["", " , ", "thesis,cod"])
-def test_a_bad_objectives_option_is_one_line_and_exit_2(tmp_path, names):
+def test_a_bad_objectives_option_is_one_line_and_exit_2(tmp_path, names, capsys):
     """``--objectives ''`` names none (not every objective: hours of search); a typo names
-    one the spec lacks. Both stop before Ray starts."""
+    one the spec lacks. Both stop before Ray starts, and nothing is written."""
     from activeslam.cli import main
 
     assert main(["tune", "tiny", "--out", str(tmp_path / "out"), "--objectives", names]) == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln]
+    assert len(err) == 1 and "--objectives" in err[0], err
+    assert not (tmp_path / "out" / "spec.yaml").exists()
 
 
 def test_a_trial_that_diverged_after_a_rung_reports_that_rung_again(tmp_path, monkeypatch):
