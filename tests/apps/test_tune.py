@@ -2,6 +2,7 @@
 
 import json
 import math
+import shutil
 import subprocess
 import sys
 
@@ -70,6 +71,14 @@ def test_a_tiny_search_runs_and_resumes(tmp_path):
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stdout + again.stderr
     assert (tmp_path / "thesis" / "trials.csv").read_text().splitlines() == table
+    # Ray's state lost: a fresh experiment adopts the kept records instead of adding 3 more
+    shutil.rmtree(tmp_path / "ray")
+    fresh = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert fresh.returncode == 0, fresh.stdout + fresh.stderr
+    rows = (tmp_path / "thesis" / "trials.csv").read_text().splitlines()
+    assert len(rows) == len(table) and sorted(r.split(",")[1] for r in rows[1:]) == sorted(
+        r.split(",")[1] for r in table[1:]
+    )
 
 
 def _rows(*finals, steps=100_000):
@@ -226,3 +235,32 @@ def test_objectives_limit_the_search_and_the_tables_keep_every_recorded_one(tmp_
         run_mod.run_tune("objectives", tmp_path, objectives=["cod"])
     with pytest.raises(ConfigError, match=r"--objectives: empty"):
         run_mod.run_tune("objectives", tmp_path, objectives=[])
+
+
+def test_a_fresh_search_adopts_the_kept_record_of_the_same_sample(tmp_path, monkeypatch):
+    """Ray's state lost: trial ``new_00001`` with the configuration of kept record
+    ``old_00001`` reports its scores and goes on in that record; a record of another
+    sample index or another configuration is not adopted."""
+    import activeslam.apps.tuning.trial as trial_mod
+    from activeslam.apps.tuning.trial import SearchSetup, run_trial, trial_dir
+
+    spec = load_tune_spec("objectives")
+    config = {"objective": "code", "a2c.adam_lr": 2.279e-4, "a2c.normalize_advantages": True}
+    kept = {"old_00001": config, "old_00002": config,
+            "old2_00001": {**config, "a2c.adam_lr": 3e-4}}  # fmt: skip
+    for name, params in kept.items():
+        d = tmp_path / "code" / "trials" / name
+        d.mkdir(parents=True)
+        (d / "params.json").write_text(json.dumps(params))
+        (d / "evals.json").write_text(json.dumps({str(spec.budgets[0]): 1500.0}))
+    trained = []
+    monkeypatch.setattr(trial_mod, "train_or_resume", lambda cfg, out: trained.append(out))
+    monkeypatch.setattr(trial_mod, "_score", lambda checkpoint, spec: 1000.0)
+    reports = []
+    run_trial(config, SearchSetup(spec, tmp_path), "new_00001", reports.append)
+    old = tmp_path / "code" / "trials" / "old_00001"
+    assert reports[0] == {"eval_return": 1500.0, "steps": spec.budgets[0]}
+    assert trained and all(out == old / "train" for out in trained)
+    assert not (tmp_path / "code" / "trials" / "new_00001").exists()
+    assert trial_dir(tmp_path, config, "new_00003").name == "new_00003"
+    assert trial_dir(tmp_path, {**config, "a2c.adam_lr": 1e-4}, "x_00001").name == "x_00001"

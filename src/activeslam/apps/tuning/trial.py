@@ -5,6 +5,10 @@ The trial trains into ``OUT/<objective>/trials/<trial id>/train`` up to each bud
 evaluates the checkpoint greedily on the clean level (``evaluate``), stores the score in
 ``evals.json`` and reports ``{eval_return, steps}`` to the scheduler, which may stop it.
 A restored trial reports its stored scores again and goes on from its last checkpoint.
+A search started afresh over kept records (its Ray state lost, or records copied back)
+samples the same configurations in the same order (the sampler is seeded), so a trial
+adopts the record of the same sample index and configuration (:func:`trial_dir`) instead
+of training it again.
 
 A configuration whose training diverges (a NaN or infinite loss or weight, or a
 covariance no jitter makes positive definite) is a result, not a crash: the trial writes
@@ -30,7 +34,7 @@ from activeslam.apps.sweep.plan import train_config
 from activeslam.apps.sweep.trial import train_or_resume
 from activeslam.apps.tuning.spec import TuneSpec
 
-__all__ = ["SearchSetup", "nested", "run_trial", "search_trial", "trial_config"]
+__all__ = ["SearchSetup", "nested", "run_trial", "search_trial", "trial_config", "trial_dir"]
 
 
 @dataclass(frozen=True)
@@ -59,6 +63,31 @@ def trial_config(spec: TuneSpec, config: dict[str, Any]) -> TrainConfig:
     return train_config(spec.train, "bayes", spec.seed, spec.max_steps, extra)
 
 
+def _sample_index(trial_id: str) -> str:
+    """Tune's trial ids are ``<experiment>_<sample index>``, e.g. ``66aa2_00007``."""
+    return trial_id.rpartition("_")[2]
+
+
+def _params(d: Path) -> dict | None:
+    p = d / "params.json"
+    return json.loads(p.read_text()) if p.is_file() else None
+
+
+def trial_dir(out: Path, config: dict[str, Any], trial_id: str) -> Path:
+    """``OUT/<objective>/trials/<trial id>``, or the kept record of another experiment with
+    the same sample index and configuration (see the module docstring)."""
+    trials = out / config["objective"] / "trials"
+    own = trials / trial_id
+    if own.is_dir():
+        return own
+    wanted = json.loads(json.dumps(config))  # as params.json stores it
+    index = _sample_index(trial_id)
+    for d in sorted(trials.glob(f"*_{index}")):
+        if _params(d) == wanted:
+            return d
+    return own
+
+
 def _write_json(path: Path, data) -> None:
     tmp = path.with_name(path.name + ".part")
     tmp.write_text(json.dumps(data, indent=1, sort_keys=True))
@@ -81,7 +110,7 @@ def run_trial(config: dict[str, Any], setup: SearchSetup, trial_id: str,
               report: Callable[[dict], None]) -> None:  # fmt: skip
     """Train and score ``config`` rung by rung (see module docstring)."""
     torch.set_num_threads(1)
-    d = setup.out / config["objective"] / "trials" / trial_id
+    d = trial_dir(setup.out, config, trial_id)
     d.mkdir(parents=True, exist_ok=True)
     _write_json(d / "params.json", config)
     evals_path = d / "evals.json"
