@@ -51,6 +51,11 @@ def test_study_reuses_the_zoo_networks_trained_with_the_shipped_config(tmp_path)
     assert thesis.agent == "bayes" and thesis.steps == 300000
     assert thesis.a2c.objective == "thesis" and thesis.a2c.nll_weight == tuned["a2c"]["nll_weight"]
     assert thesis.network.rho_init == tuned["network"]["rho_init"]
+    code = yaml.safe_load((SPECS / "tuned/code.yaml").read_text())["overrides"]
+    variant = spec.variant("bayes-code")  # the code objective's tuned config
+    cfg = train_config(spec.train, variant.agent, 0, extra=variant.overrides)
+    assert cfg.a2c.objective == "code" and cfg.a2c.adam_lr == code["a2c"]["adam_lr"]
+    assert nets["bayes-code-seed4"].train is None or nets["bayes-code-seed4"].train.steps == 300000
 
 
 def test_trials_go_round_robin_over_methods(tmp_path):
@@ -60,10 +65,10 @@ def test_trials_go_round_robin_over_methods(tmp_path):
         "det-seed0",
         "bayes-seed0",
         "bayes-thesis-seed0",
+        "bayes-code-seed0",
         "det-original",
         "bayes-original",
         "det-seed1",
-        "bayes-seed1",
     ]  # each named network is its own group
     assert sorted(names) == sorted(n.name for n in plan_networks(load_spec("study"), tmp_path))
 

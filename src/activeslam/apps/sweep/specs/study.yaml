@@ -5,11 +5,13 @@
 # of Gaussian noise and FGSM and the clean level, 16 robot-epochs of 1500 steps per level
 # and network. `bayes-thesis` (issue 18) is the Bayes agent trained with the `thesis`
 # objective's best configuration of `activeslam tune objectives` (specs/tuned/thesis.yaml):
-# the shipped config plus those overrides.
-methods: [det, bayes, bayes-thesis]
+# the shipped config plus those overrides; `bayes-code` the same with the `code` objective's
+# (specs/tuned/code.yaml).
+methods: [det, bayes, bayes-thesis, bayes-code]
 seeds: 0-4
 variants:
   bayes-thesis: {agent: bayes, overrides: tuned/thesis.yaml}
+  bayes-code: {agent: bayes, overrides: tuned/code.yaml}
 networks:
   det-original: builtin:original/det
   bayes-original: builtin:original/bayes
