@@ -1,8 +1,9 @@
 # The `thesis` objective's best configuration from `activeslam tune objectives` (issue 18):
 # the best of the trials that reached the full 100k-step budget, by its greedy protocol-v2
-# return at 100k (docs/results/tuning.md). The search was stopped with 22 of its 24 trials
-# started and 4 at the full budget: its state was lost with a machine, and its record is
-# what ran (docs/results/tuning/thesis/). Written by the search's own rule (best.yaml).
+# return at 100k (docs/results/tuning.md). Picked when the search had stopped with 22 of
+# its 24 trials started and 4 at the full budget (its state was lost with a machine); the
+# search finished later over its kept records (24 trials, 6 at 100k), and this is still
+# its best. Written by the search's own rule (best.yaml).
 objective: thesis
 trial: ee260_00001
 steps: 100000
