@@ -104,6 +104,39 @@ def test_the_verdict_compares_the_best_full_budget_trial_with_forward_only(tmp_p
     assert lines[0] == "objective,trial,steps,final_return" and len(lines) == 5
 
 
+def test_objectives_are_paired_on_the_configurations_both_scored():
+    from scipy import stats
+
+    from activeslam.apps.tuning.tables import objective_pairs, tuning_markdown
+
+    spec = load_tune_spec("objectives")
+    keys = list(spec.space)
+
+    def row(objective, config, score):
+        return {"objective": objective, "trial": f"x_{config:05d}",
+                **{k: float(config + j) for j, k in enumerate(keys)},
+                "return@25000": score, "steps": 25_000, "final_return": score}  # fmt: skip
+
+    thesis = [row("thesis", i, s) for i, s in enumerate([1000.0, 1500.0, 900.0, 1200.0, 800.0])]
+    code = [row("code", i, s) for i, s in enumerate([1300.0, 1400.0, 1250.0, math.nan])]
+    code.append(row("code", 7, 2000.0))  # a configuration thesis never drew
+    (pair,) = objective_pairs({"thesis": thesis, "code": code}, spec)
+    x, y = [1000.0, 1500.0, 900.0], [1300.0, 1400.0, 1250.0]
+    ci = stats.ttest_rel(x, y).confidence_interval(0.95)
+    assert (pair["a"], pair["b"], pair["configurations"], pair["a_higher"]) == (
+        "thesis",
+        "code",
+        3,
+        1,
+    )
+    assert pair["difference"] == pytest.approx(-550.0 / 3)
+    assert pair["ci95"] == pytest.approx((ci.low, ci.high))
+    assert pair["p"] == pytest.approx(0.5)  # 4 of the 8 sign flips are as extreme
+    md = tuning_markdown({"thesis": thesis, "code": code}, spec, forward=1000.0)
+    assert "| `thesis` | `code` | 3 | -183 [" in md and "| 1 of 3 |" in md
+    assert objective_pairs({"thesis": thesis, "code": code[3:]}, spec) == []  # < 2 shared
+
+
 def test_a_diverging_trial_is_recorded_as_diverged_not_raised(tmp_path, monkeypatch):
     """Training that diverges ends the trial with ``diverged.json`` (the step its log
     reached) and no score; a restored trial does not train again; the tables say so."""

@@ -11,13 +11,15 @@ crashes, so a network below it has learned less than "go straight".
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 import math
 from pathlib import Path
 
 from activeslam.apps.tuning.spec import TuneSpec
+from activeslam.robustness.networks import paired_difference
 
-__all__ = ["forward_reference", "tuning_markdown", "write_tuning_tables"]
+__all__ = ["forward_reference", "objective_pairs", "tuning_markdown", "write_tuning_tables"]
 
 
 def forward_reference(spec: TuneSpec, out: Path) -> float:
@@ -75,8 +77,57 @@ def _verdict(objective: str, rows: list[dict], spec: TuneSpec, forward: float) -
     )
 
 
+def _first_rung_scores(rows: list[dict], spec: TuneSpec) -> dict[tuple, float]:
+    """Each configuration's finite return at the first rung, keyed by its sampled values."""
+    rung = f"return@{spec.grace_steps}"
+    scores = {tuple(r.get(p) for p in spec.space): r.get(rung, math.nan) for r in rows}
+    return {k: float(v) for k, v in scores.items() if isinstance(v, float) and math.isfinite(v)}
+
+
+def objective_pairs(rows: dict[str, list[dict]], spec: TuneSpec) -> list[dict]:
+    """Each pair of objectives on the configurations both scored at the first rung.
+
+    The seeded sampler draws the same configurations for every objective, so the
+    objectives can be compared configuration by configuration: the mean of a - b with
+    its paired t interval and sign-flip p (:func:`paired_difference`), and how often a
+    scored higher.
+    """
+    if not spec.space:
+        return []
+    scores = {o: _first_rung_scores(rows.get(o, []), spec) for o in spec.objectives}
+    pairs = []
+    for a, b in itertools.combinations(spec.objectives, 2):
+        shared = [k for k in scores[a] if k in scores[b]]
+        if len(shared) < 2:
+            continue
+        x, y = [scores[a][k] for k in shared], [scores[b][k] for k in shared]
+        d = paired_difference(x, y)
+        pairs.append({"a": a, "b": b, "configurations": d.n_networks,
+                      "difference": d.difference, "ci95": d.ci95, "p": d.p_permutation,
+                      "a_higher": sum(u > v for u, v in zip(x, y, strict=True))})  # fmt: skip
+    return pairs
+
+
+def _pairs_section(rows: dict[str, list[dict]], spec: TuneSpec) -> list[str]:
+    pairs = objective_pairs(rows, spec)
+    if not pairs:
+        return []
+    lines = ["## Objectives compared on the same configurations", "",
+             f"Return at {spec.grace_steps} steps, the rung every trial reaches, paired on "
+             "the configuration: mean of a - b with its 95 % paired t interval, the "
+             "sign-flip permutation p, and on how many configurations a scored higher.", "",
+             "| a | b | configurations | a - b [95 % CI] | p | a higher |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for q in pairs:
+        lo, hi = q["ci95"]
+        lines.append(f"| `{q['a']}` | `{q['b']}` | {q['configurations']} | "
+                     f"{q['difference']:+.0f} [{lo:+.0f}, {hi:+.0f}] | {q['p']:.2g} | "
+                     f"{q['a_higher']} of {q['configurations']} |")  # fmt: skip
+    return [*lines, ""]
+
+
 def tuning_markdown(rows: dict[str, list[dict]], spec: TuneSpec, forward: float) -> str:
-    """``tuning.md``: the verdicts, then every trial of each objective, best first."""
+    """``tuning.md``: the verdicts, the objectives paired on configurations, then every
+    trial of each objective, best first."""
     e = spec.evaluate
     lines = ["# Hyperparameter search: can the thesis's objectives learn?", "",
              f"Each trial trains one sampled configuration on `{spec.train.world}` up to "
@@ -86,6 +137,7 @@ def tuning_markdown(rows: dict[str, list[dict]], spec: TuneSpec, forward: float)
              f"reduction factor {spec.reduction_factor:g}) stops the trials behind. "
              f"Forward-only driving scores {forward:.0f} under the same evaluation.", ""]  # fmt: skip
     lines += [_verdict(o, rows.get(o, []), spec, forward) for o in spec.objectives] + [""]
+    lines += _pairs_section(rows, spec)
     for objective in spec.objectives:
         table = rows.get(objective, [])
         if table:
