@@ -55,7 +55,14 @@ def test_study_reuses_the_zoo_networks_trained_with_the_shipped_config(tmp_path)
     variant = spec.variant("bayes-code")  # the code objective's tuned config
     cfg = train_config(spec.train, variant.agent, 0, extra=variant.overrides)
     assert cfg.a2c.objective == "code" and cfg.a2c.adam_lr == code["a2c"]["adam_lr"]
-    assert nets["bayes-code-seed4"].train is None or nets["bayes-code-seed4"].train.steps == 300000
+    for seed in spec.seeds:  # the study trained and exported all five
+        assert Path(nets[f"bayes-code-seed{seed}"].checkpoint) == zoo / "bayes-code" / f"seed{seed}"
+
+
+def test_the_modes_sweep_trains_nothing_the_zoo_holds(tmp_path):
+    nets = plan_networks(load_spec("modes"), tmp_path)
+    assert {n.method for n in nets} == {"bayes", "bayes-thesis", "bayes-code"}
+    assert [n.name for n in nets if n.train is not None] == []
 
 
 def test_trials_go_round_robin_over_methods(tmp_path):

@@ -4,11 +4,13 @@
 # (argmax mu - k sigma, k = 1), clean and at two levels of each noise, through protocol v2.
 # The mode - greedy differences are paired on the networks (modes.csv). `bayes-thesis`:
 # the Bayes agent trained with the thesis objective's tuned config (specs/tuned/thesis.yaml),
-# the study's networks of that method (the zoo's once exported).
-methods: [bayes, bayes-thesis]
+# the study's networks of that method (the zoo's once exported); `bayes-code` the same with
+# the code objective's (specs/tuned/code.yaml).
+methods: [bayes, bayes-thesis, bayes-code]
 seeds: 0-4
 variants:
   bayes-thesis: {agent: bayes, overrides: tuned/thesis.yaml}
+  bayes-code: {agent: bayes, overrides: tuned/code.yaml}
 train:
   steps: 300000
   world: circuit2
