@@ -135,6 +135,8 @@ def test_objectives_are_paired_on_the_configurations_both_scored():
     md = tuning_markdown({"thesis": thesis, "code": code}, spec, forward=1000.0)
     assert "| `thesis` | `code` | 3 | -183 [" in md and "| 1 of 3 |" in md
     assert objective_pairs({"thesis": thesis, "code": code[3:]}, spec) == []  # < 2 shared
+    whole = [r | {"return@25000": int(r["return@25000"])} for r in thesis]  # JSON may hold ints
+    assert objective_pairs({"thesis": whole, "code": code}, spec) == [pair]
 
 
 def test_a_diverging_trial_is_recorded_as_diverged_not_raised(tmp_path, monkeypatch):

@@ -81,7 +81,8 @@ def _first_rung_scores(rows: list[dict], spec: TuneSpec) -> dict[tuple, float]:
     """Each configuration's finite return at the first rung, keyed by its sampled values."""
     rung = f"return@{spec.grace_steps}"
     scores = {tuple(r.get(p) for p in spec.space): r.get(rung, math.nan) for r in rows}
-    return {k: float(v) for k, v in scores.items() if isinstance(v, float) and math.isfinite(v)}
+    numbers = {k: float(v) for k, v in scores.items() if isinstance(v, int | float)}
+    return {k: v for k, v in numbers.items() if math.isfinite(v)}
 
 
 def objective_pairs(rows: dict[str, list[dict]], spec: TuneSpec) -> list[dict]:
@@ -113,7 +114,7 @@ def _pairs_section(rows: dict[str, list[dict]], spec: TuneSpec) -> list[str]:
     if not pairs:
         return []
     lines = ["## Objectives compared on the same configurations", "",
-             f"Return at {spec.grace_steps} steps, the rung every trial reaches, paired on "
+             f"Return at {spec.grace_steps} steps (the first rung), paired on "
              "the configuration: mean of a - b with its 95 % paired t interval, the "
              "sign-flip permutation p, and on how many configurations a scored higher.", "",
              "| a | b | configurations | a - b [95 % CI] | p | a higher |", "|---|---|---|---|---|---|"]  # fmt: skip
