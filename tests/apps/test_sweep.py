@@ -57,6 +57,11 @@ def test_study_reuses_the_zoo_networks_trained_with_the_shipped_config(tmp_path)
     assert cfg.a2c.objective == "code" and cfg.a2c.adam_lr == code["a2c"]["adam_lr"]
     for seed in spec.seeds:  # the study trained and exported all five
         assert Path(nets[f"bayes-code-seed{seed}"].checkpoint) == zoo / "bayes-code" / f"seed{seed}"
+    inside = yaml.safe_load((SPECS / "tuned/thesis-inside.yaml").read_text())["overrides"]
+    variant = spec.variant("bayes-thesis-inside")  # the KL inside the advantage weighting
+    cfg = train_config(spec.train, variant.agent, 0, extra=variant.overrides)
+    assert cfg.a2c.objective == "thesis-inside" and cfg.steps == 300000
+    assert cfg.a2c.nll_weight == inside["a2c"]["nll_weight"]
 
 
 def test_the_modes_sweep_trains_nothing_the_zoo_holds(tmp_path):
@@ -68,11 +73,12 @@ def test_the_modes_sweep_trains_nothing_the_zoo_holds(tmp_path):
 def test_trials_go_round_robin_over_methods(tmp_path):
     plan = interleaved(plan_sweep(load_spec("study"), tmp_path))
     names = [net.name for net, _ in plan]
-    assert names[:7] == [
+    assert names[:8] == [
         "det-seed0",
         "bayes-seed0",
         "bayes-thesis-seed0",
         "bayes-code-seed0",
+        "bayes-thesis-inside-seed0",
         "det-original",
         "bayes-original",
         "det-seed1",

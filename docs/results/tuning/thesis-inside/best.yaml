@@ -1,14 +1,14 @@
 objective: thesis-inside
-trial: c6fcb_00000
+trial: c6fcb_00011
 steps: 100000
-final_return: 1847.5233884664528
+final_return: 1891.70781610441
 overrides:
   a2c:
-    adam_lr: 0.0006505343586220125
+    adam_lr: 0.0001127252743763667
     kl_weight: 0.001
-    nll_eps: 0.00010790840445381394
-    nll_weight: 0.18789852661499487
+    nll_eps: 0.0002892573598871279
+    nll_weight: 0.0199783185596288
     normalize_advantages: true
     objective: thesis-inside
   network:
-    rho_init: -8.795132380319027
+    rho_init: -5.018378648563528

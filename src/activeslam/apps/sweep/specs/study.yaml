@@ -6,12 +6,14 @@
 # and network. `bayes-thesis` (issue 18) is the Bayes agent trained with the `thesis`
 # objective's best configuration of `activeslam tune objectives` (specs/tuned/thesis.yaml):
 # the shipped config plus those overrides; `bayes-code` the same with the `code` objective's
-# (specs/tuned/code.yaml).
-methods: [det, bayes, bayes-thesis, bayes-code]
+# (specs/tuned/code.yaml), and `bayes-thesis-inside` with the `thesis-inside` objective's
+# (specs/tuned/thesis-inside.yaml; eq 3.3 with the KL inside the advantage weighting).
+methods: [det, bayes, bayes-thesis, bayes-code, bayes-thesis-inside]
 seeds: 0-4
 variants:
   bayes-thesis: {agent: bayes, overrides: tuned/thesis.yaml}
   bayes-code: {agent: bayes, overrides: tuned/code.yaml}
+  bayes-thesis-inside: {agent: bayes, overrides: tuned/thesis-inside.yaml}
 networks:
   det-original: builtin:original/det
   bayes-original: builtin:original/bayes
