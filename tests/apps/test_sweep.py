@@ -66,7 +66,12 @@ def test_study_reuses_the_zoo_networks_trained_with_the_shipped_config(tmp_path)
 
 def test_the_modes_sweep_trains_nothing_the_zoo_holds(tmp_path):
     nets = plan_networks(load_spec("modes"), tmp_path)
-    assert {n.method for n in nets} == {"bayes", "bayes-thesis", "bayes-code"}
+    assert {n.method for n in nets} == {
+        "bayes",
+        "bayes-thesis",
+        "bayes-code",
+        "bayes-thesis-inside",
+    }
     assert [n.name for n in nets if n.train is not None] == []
 
 

@@ -5,12 +5,14 @@
 # The mode - greedy differences are paired on the networks (modes.csv). `bayes-thesis`:
 # the Bayes agent trained with the thesis objective's tuned config (specs/tuned/thesis.yaml),
 # the study's networks of that method (the zoo's once exported); `bayes-code` the same with
-# the code objective's (specs/tuned/code.yaml).
-methods: [bayes, bayes-thesis, bayes-code]
+# the code objective's (specs/tuned/code.yaml), and `bayes-thesis-inside` the thesis
+# objective read with the KL inside the advantage weighting (specs/tuned/thesis-inside.yaml).
+methods: [bayes, bayes-thesis, bayes-code, bayes-thesis-inside]
 seeds: 0-4
 variants:
   bayes-thesis: {agent: bayes, overrides: tuned/thesis.yaml}
   bayes-code: {agent: bayes, overrides: tuned/code.yaml}
+  bayes-thesis-inside: {agent: bayes, overrides: tuned/thesis-inside.yaml}
 train:
   steps: 300000
   world: circuit2
