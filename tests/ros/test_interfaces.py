@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections import Counter
 from pathlib import Path
 
 import pytest
@@ -78,7 +79,7 @@ background job inherits it (no ``preexec_fn``, which is unsafe in a threaded par
 def test_sigint_during_a_publish_still_stops_the_sim_cleanly(launcher, tmp_path):
     """SIGINT shuts rclpy's context down while a tick may be publishing; that publish then
     fails ("publisher's context is invalid") and must end the node as the signal does: exit
-    0, recording finished. Started as a non-interactive shell starts a background job
+    0, recording finished, and holding whole steps only (every per-step topic as often). Started as a non-interactive shell starts a background job
     (SIGINT ignored, so Python raises no KeyboardInterrupt and rclpy's handler alone acts)
     at 500 steps/s, the race is the rule: exit 1 in 4 of 4 runs before the fix."""
     record = tmp_path / "fast.mcap"
@@ -93,3 +94,7 @@ def test_sigint_during_a_publish_still_stops_the_sim_cleanly(launcher, tmp_path)
     time.sleep(2.0)  # ticking
     assert launcher.stop(proc) == 0, log.read_text()[-3000:]
     assert "wrote" in log.read_text() and record.stat().st_size > 0
+    from activeslam.ros.record import read_mcap
+
+    counts = Counter(topic for topic, _, _ in read_mcap(record))  # whole steps only
+    assert counts["/scan"] == counts["/tf"] == counts["/camera/depth/image_raw"] == counts["/odom"]

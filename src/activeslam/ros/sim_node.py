@@ -10,7 +10,7 @@ With ``record`` it writes the same messages to an MCAP file.
 Parameters (``--ros-args -p name:=value``; the command's flags give the defaults):
 ``world`` (str), ``seed`` (int), ``rate`` (float, steps/s), ``map_rate`` (float, Hz),
 ``cmd_timeout`` (float, s), ``record`` (str, ``''`` = none). SIGINT / SIGTERM stop it
-cleanly (the recording is finished).
+cleanly (the recording is finished, and holds whole steps only).
 """
 
 from __future__ import annotations
@@ -58,7 +58,8 @@ class SimNode(Node):
         self._cmd_time = -np.inf
         twist = message_class("geometry_msgs/msg/Twist")
         self.create_subscription(twist, "/cmd_vel", self._on_cmd, 10)
-        self._publish("/tf_static", messages.static_transforms(self._now(), self.driver.config))
+        t = self._now()
+        self._publish({"/tf_static": messages.static_transforms(t, self.driver.config)}, t)
         self._publish_step(self.driver.frame)
         self.timer = self.create_timer(1.0 / p["rate"], self._tick)
         self.get_logger().info(
@@ -80,17 +81,19 @@ class SimNode(Node):
 
     def _publish_step(self, frame) -> None:
         t = self._now()
-        for topic, values in messages.sim_messages(frame, self.driver.config, t).items():
-            self._publish(topic, values, t)
+        step = dict(messages.sim_messages(frame, self.driver.config, t))
         if frame.step % self.map_every == 0:
-            occ = self.driver.slam.occupancy_map()
-            self._publish("/map", messages.occupancy_grid(t, occ), t)
+            step["/map"] = messages.occupancy_grid(t, self.driver.slam.occupancy_map())
+        self._publish(step, t)
 
-    def _publish(self, topic: str, values: dict, t: float | None = None) -> None:
-        t = self._now() if t is None else t
-        self.pubs[topic].publish(to_ros(_BY_NAME[topic].type, values))
+    def _publish(self, step: dict[str, dict], t: float) -> None:
+        """Record ``step`` (topic -> values), then publish it. A shutdown can fail a publish
+        midway (activeslam.ros.spin); recording first keeps the recording to whole steps."""
         if self.recorder is not None:
-            self.recorder.write(topic, values, t)
+            for topic, values in step.items():
+                self.recorder.write(topic, values, t)
+        for topic, values in step.items():
+            self.pubs[topic].publish(to_ros(_BY_NAME[topic].type, values))
 
     def close(self) -> None:
         if self.recorder is not None:
