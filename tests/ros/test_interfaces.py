@@ -12,6 +12,7 @@ import pytest
 
 from activeslam.errors import ConfigError
 from activeslam.ros.network import LOCALHOST_ENV, default_to_localhost, is_localhost
+from activeslam.ros.topics import SIM_RATE, SIM_TOPICS
 
 HERE = Path(__file__).resolve().parent
 
@@ -79,9 +80,11 @@ background job inherits it (no ``preexec_fn``, which is unsafe in a threaded par
 def test_sigint_during_a_publish_still_stops_the_sim_cleanly(launcher, tmp_path):
     """SIGINT shuts rclpy's context down while a tick may be publishing; that publish then
     fails ("publisher's context is invalid") and must end the node as the signal does: exit
-    0, recording finished, and holding whole steps only (every per-step topic as often). Started as a non-interactive shell starts a background job
-    (SIGINT ignored, so Python raises no KeyboardInterrupt and rclpy's handler alone acts)
-    at 500 steps/s, the race is the rule: exit 1 in 4 of 4 runs before the fix."""
+    0, recording finished, and no partial step in it (every per-step topic as often).
+    Started as a non-interactive shell starts a background job (SIGINT ignored, so Python
+    raises no KeyboardInterrupt and rclpy's handler alone acts) at 500 steps/s, the race is
+    the rule: exit 1 in 4 of 4 runs before the shutdown fix (spin.py), and a partial last
+    step in the recording at once before the record-then-publish fix (sim_node.py)."""
     record = tmp_path / "fast.mcap"
     proc = launcher.start("fast", ["-c", IGNORING_SIGINT, "ros", "sim", "--record",
                                    str(record), "--ros-args", "-p", "rate:=500.0"])  # fmt: skip
@@ -96,5 +99,7 @@ def test_sigint_during_a_publish_still_stops_the_sim_cleanly(launcher, tmp_path)
     assert "wrote" in log.read_text() and record.stat().st_size > 0
     from activeslam.ros.record import read_mcap
 
-    counts = Counter(topic for topic, _, _ in read_mcap(record))  # whole steps only
-    assert counts["/scan"] == counts["/tf"] == counts["/camera/depth/image_raw"] == counts["/odom"]
+    counts = Counter(topic for topic, _, _ in read_mcap(record))
+    per_step = {t.name: counts[t.name] for t in SIM_TOPICS if t.rate == SIM_RATE}
+    assert len(per_step) == 5 and min(per_step.values()) > 10, per_step
+    assert len(set(per_step.values())) == 1, per_step  # whole steps only

@@ -5,12 +5,15 @@ A timer steps :class:`~activeslam.ros.driver.SimDriver` ``rate`` times a second 
 [m/s], angular.z [rad/s], clipped to the robot's limits; zero when none arrived within
 ``cmd_timeout`` seconds) and publishes each step's :data:`~activeslam.ros.topics.SIM_TOPICS`
 stamped with the node's clock; ``/map`` at ``map_rate``; ``/tf_static`` once (latched).
-With ``record`` it writes the same messages to an MCAP file.
+With ``record`` it writes the same messages to an MCAP file, each step's before it
+publishes them (so at shutdown the recording may hold one last step that was not fully
+published).
 
 Parameters (``--ros-args -p name:=value``; the command's flags give the defaults):
 ``world`` (str), ``seed`` (int), ``rate`` (float, steps/s), ``map_rate`` (float, Hz),
 ``cmd_timeout`` (float, s), ``record`` (str, ``''`` = none). SIGINT / SIGTERM stop it
-cleanly (the recording is finished, and holds whole steps only).
+cleanly (the recording is finished; a publish that fails at shutdown leaves no partial
+step in it).
 """
 
 from __future__ import annotations
@@ -88,7 +91,7 @@ class SimNode(Node):
 
     def _publish(self, step: dict[str, dict], t: float) -> None:
         """Record ``step`` (topic -> values), then publish it. A shutdown can fail a publish
-        midway (activeslam.ros.spin); recording first keeps the recording to whole steps."""
+        midway (activeslam.ros.spin); recording first keeps that from cutting a step short."""
         if self.recorder is not None:
             for topic, values in step.items():
                 self.recorder.write(topic, values, t)
