@@ -84,7 +84,7 @@ class SimNode(Node):
 
     def _publish_step(self, frame) -> None:
         t = self._now()
-        step = dict(messages.sim_messages(frame, self.driver.config, t))
+        step = messages.sim_messages(frame, self.driver.config, t)
         if frame.step % self.map_every == 0:
             step["/map"] = messages.occupancy_grid(t, self.driver.slam.occupancy_map())
         self._publish(step, t)
@@ -93,8 +93,7 @@ class SimNode(Node):
         """Record ``step`` (topic -> values), then publish it. A shutdown can fail a publish
         midway (activeslam.ros.spin); recording first keeps that from cutting a step short."""
         if self.recorder is not None:
-            for topic, values in step.items():
-                self.recorder.write(topic, values, t)
+            self.recorder.write_all(step, t)
         for topic, values in step.items():
             self.pubs[topic].publish(to_ros(_BY_NAME[topic].type, values))
 
